@@ -1,0 +1,1 @@
+"""Transmission error reconstruction from two optical encoder edge streams (angular method)."""

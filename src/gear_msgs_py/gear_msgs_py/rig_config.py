@@ -1,0 +1,295 @@
+"""Rig configuration: the self-description that travels, latched, with every run and bag.
+
+The configuration says what a consumer needs to interpret the edge and TE streams years later:
+the gear pair (tooth counts, geometry, base radii), the encoders (pulses per revolution, shaft,
+model node), the timer (frequency, counter width), the operating point and the scenario (pits,
+encoder imperfections, seed). ``model`` carries the simulator's full model description as an
+opaque JSON object, so a simulated bag can be re-run from itself.
+
+The wire form is JSON text (``std_msgs/String``), versioned by ``schema_version``; readers reject
+versions they do not know instead of guessing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+from gear_msgs_py.errors import ConfigError
+
+SCHEMA_NAME = 'gear_twin/rig_config'
+SCHEMA_VERSION = 1
+WHEELS = ('pinion', 'gear')
+
+#: FZG load stages 4..10: pinion torque in N m (the paper's Table 2 "load torque").
+FZG_PINION_TORQUE_NM: Mapping[int, float] = {
+    4: 60.75, 5: 94.1, 6: 135.3, 7: 183.35, 8: 239.25, 9: 302.0, 10: 372.7,
+}
+
+
+def _finite(name: str, value: float, *, positive: bool = False, non_negative: bool = False) -> float:
+    """Return ``value`` as float, or raise ConfigError naming ``name`` if it is not acceptable."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(number):
+        raise ConfigError(f'{name} must be finite, got {number}')
+    if positive and number <= 0.0:
+        raise ConfigError(f'{name} must be > 0, got {number}')
+    if non_negative and number < 0.0:
+        raise ConfigError(f'{name} must be >= 0, got {number}')
+    return number
+
+
+def _integer(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> int:
+    """Return ``value`` as int within [minimum, maximum], or raise ConfigError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
+        raise ConfigError(f'{name} must be an integer, got {value!r}')
+    number = int(value)
+    if number < minimum or (maximum is not None and number > maximum):
+        bound = f'>= {minimum}' if maximum is None else f'in [{minimum}, {maximum}]'
+        raise ConfigError(f'{name} must be {bound}, got {number}')
+    return number
+
+
+def _wheel(name: str, value: Any) -> str:
+    if value not in WHEELS:
+        raise ConfigError(f'{name} must be one of {WHEELS}, got {value!r}')
+    return str(value)
+
+
+@dataclass(frozen=True)
+class GearPair:
+    """Geometry of an external gear pair (SI units, angles in rad)."""
+
+    pinion_teeth: int
+    gear_teeth: int
+    normal_module_m: float
+    pressure_angle_rad: float
+    helix_angle_rad: float
+    face_width_m: float
+    profile_shift: tuple[float, float]
+    centre_distance_m: float
+    base_radius_m: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        _integer('gear_pair.pinion_teeth', self.pinion_teeth, minimum=5)
+        _integer('gear_pair.gear_teeth', self.gear_teeth, minimum=5)
+        _finite('gear_pair.normal_module_m', self.normal_module_m, positive=True)
+        alpha = _finite('gear_pair.pressure_angle_rad', self.pressure_angle_rad, positive=True)
+        if alpha >= math.pi / 2:
+            raise ConfigError(f'gear_pair.pressure_angle_rad must be < pi/2, got {alpha}')
+        beta = _finite('gear_pair.helix_angle_rad', self.helix_angle_rad)
+        if abs(beta) >= math.pi / 2:
+            raise ConfigError(f'gear_pair.helix_angle_rad must be in (-pi/2, pi/2), got {beta}')
+        _finite('gear_pair.face_width_m', self.face_width_m, positive=True)
+        _finite('gear_pair.centre_distance_m', self.centre_distance_m, positive=True)
+        if len(self.profile_shift) != 2 or len(self.base_radius_m) != 2:
+            raise ConfigError('gear_pair.profile_shift and base_radius_m need [pinion, gear]')
+        for i, wheel in enumerate(WHEELS):
+            _finite(f'gear_pair.profile_shift[{wheel}]', self.profile_shift[i])
+            _finite(f'gear_pair.base_radius_m[{wheel}]', self.base_radius_m[i], positive=True)
+        rb1, rb2 = self.base_radius_m
+        if rb1 + rb2 >= self.centre_distance_m:
+            raise ConfigError(
+                f'gear_pair: base radii {rb1} + {rb2} m do not fit the centre distance '
+                f'{self.centre_distance_m} m'
+            )
+
+    @property
+    def ratio(self) -> float:
+        """Gear ratio Z2 / Z1 (the factor of Eq. 6)."""
+        return self.gear_teeth / self.pinion_teeth
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """One optical encoder: which shaft, which model node, how many lines per revolution."""
+
+    name: str
+    shaft: str
+    pulses_per_rev: int
+    node: int
+
+    def __post_init__(self) -> None:
+        _wheel('encoder.name', self.name)
+        _wheel(f'encoder[{self.name}].shaft', self.shaft)
+        _integer(f'encoder[{self.name}].pulses_per_rev', self.pulses_per_rev, minimum=1)
+        _integer(f'encoder[{self.name}].node', self.node, minimum=1, maximum=6)
+
+
+@dataclass(frozen=True)
+class Timer:
+    """The common free-running timer that timestamps both encoders' rising edges."""
+
+    frequency_hz: float = 80e6
+    counter_bits: int = 32
+
+    def __post_init__(self) -> None:
+        _finite('timer.frequency_hz', self.frequency_hz, positive=True)
+        _integer('timer.counter_bits', self.counter_bits, minimum=8, maximum=64)
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Pinion (input) speed and torque; ``load_stage`` is the FZG stage or None."""
+
+    pinion_speed_hz: float
+    load_stage: int | None
+    pinion_torque_nm: float
+
+    def __post_init__(self) -> None:
+        _finite('operating_point.pinion_speed_hz', self.pinion_speed_hz, non_negative=True)
+        _finite('operating_point.pinion_torque_nm', self.pinion_torque_nm, non_negative=True)
+        if self.load_stage is not None:
+            _integer('operating_point.load_stage', self.load_stage, minimum=1, maximum=14)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What was simulated or measured: a name, the seed, the pits and encoder imperfections."""
+
+    name: str = 'healthy'
+    seed: int = 0
+    pits: tuple[Mapping[str, Any], ...] = ()
+    encoder_imperfections: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(f'scenario.name must be a non-empty string, got {self.name!r}')
+        _integer('scenario.seed', self.seed, minimum=0)
+        for i, pit in enumerate(self.pits):
+            if not isinstance(pit, Mapping):
+                raise ConfigError(f'scenario.pits[{i}] must be an object, got {pit!r}')
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """The whole self-description of a run (schema ``gear_twin/rig_config`` version 1)."""
+
+    gear_pair: GearPair
+    encoders: tuple[Encoder, ...]
+    timer: Timer = field(default_factory=Timer)
+    operating_point: OperatingPoint = field(
+        default_factory=lambda: OperatingPoint(30.0, 7, FZG_PINION_TORQUE_NM[7])
+    )
+    scenario: Scenario = field(default_factory=Scenario)
+    model: Mapping[str, Any] = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
+
+    def __post_init__(self) -> None:
+        if self.schema_version != SCHEMA_VERSION:
+            raise ConfigError(
+                f'rig config schema_version {self.schema_version!r} is not supported '
+                f'(this reader knows version {SCHEMA_VERSION})'
+            )
+        names = [e.name for e in self.encoders]
+        if sorted(names) != sorted(WHEELS):
+            raise ConfigError(f'encoders must be exactly one pinion and one gear encoder, got {names}')
+
+    def encoder(self, name: str) -> Encoder:
+        """Return the encoder called ``name`` ('pinion' or 'gear')."""
+        for enc in self.encoders:
+            if enc.name == name:
+                return enc
+        raise ConfigError(f'no encoder named {name!r}')
+
+    @classmethod
+    def fzg_default(cls, **changes: Any) -> RigConfig:
+        """Return the paper's FZG C-type rig at 30 Hz, load stage 7 (DESIGN.md section 1).
+
+        Base radii are r cos(alpha) of the reference circles (72 and 108 mm, spur gear).
+        """
+        alpha = math.radians(20.0)
+        pair = GearPair(
+            pinion_teeth=16,
+            gear_teeth=24,
+            normal_module_m=4.5e-3,
+            pressure_angle_rad=alpha,
+            helix_angle_rad=0.0,
+            face_width_m=14e-3,
+            profile_shift=(0.1817, 0.1715),
+            centre_distance_m=91.5e-3,
+            base_radius_m=(0.036 * math.cos(alpha), 0.054 * math.cos(alpha)),
+        )
+        encoders = (Encoder('pinion', 'pinion', 2500, 3), Encoder('gear', 'gear', 2500, 6))
+        return replace(cls(gear_pair=pair, encoders=encoders), **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the JSON-ready dict of the wire schema."""
+        data = asdict(self)
+        data['scenario']['pits'] = [dict(p) for p in self.scenario.pits]
+        data['scenario']['encoder_imperfections'] = dict(self.scenario.encoder_imperfections)
+        data['model'] = dict(self.model)
+        return {'schema': SCHEMA_NAME, **data}
+
+    def to_json(self) -> str:
+        """Return the wire form: compact, key-sorted JSON (the same config gives the same bytes)."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(',', ':'), allow_nan=False)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RigConfig:
+        """Build and validate a config from its wire dict.
+
+        Raises:
+            ConfigError: unknown schema or version, missing or extra fields, invalid values.
+        """
+        if not isinstance(data, Mapping):
+            raise ConfigError(f'rig config must be a JSON object, got {type(data).__name__}')
+        if data.get('schema') != SCHEMA_NAME:
+            raise ConfigError(f'rig config schema must be {SCHEMA_NAME!r}, got {data.get("schema")!r}')
+        version = data.get('schema_version')
+        if version != SCHEMA_VERSION:
+            raise ConfigError(
+                f'rig config schema_version {version!r} is not supported '
+                f'(this reader knows version {SCHEMA_VERSION})'
+            )
+        try:
+            pair = dict(_section(data, 'gear_pair'))
+            pair['profile_shift'] = tuple(pair['profile_shift'])
+            pair['base_radius_m'] = tuple(pair['base_radius_m'])
+            scenario = dict(_section(data, 'scenario'))
+            scenario['pits'] = tuple(scenario.get('pits', ()))
+            encoders = data['encoders']
+            if not isinstance(encoders, list):
+                raise ConfigError('rig config encoders must be a list')
+            return cls(
+                gear_pair=GearPair(**pair),
+                encoders=tuple(Encoder(**_plain(e, 'encoders[]')) for e in encoders),
+                timer=Timer(**_section(data, 'timer')),
+                operating_point=OperatingPoint(**_section(data, 'operating_point')),
+                scenario=Scenario(**scenario),
+                model=dict(_section(data, 'model')),
+                schema_version=version,
+            )
+        except KeyError as exc:
+            raise ConfigError(f'rig config is missing field {exc.args[0]!r}') from None
+        except TypeError as exc:
+            raise ConfigError(f'rig config has unexpected or missing fields: {exc}') from None
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> RigConfig:
+        """Parse the wire form.
+
+        Raises:
+            ConfigError: the text is not JSON or not a valid rig config.
+        """
+        try:
+            data = json.loads(text)
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(f'rig config is not valid JSON: {exc}') from None
+        return cls.from_dict(data)
+
+
+def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    return _plain(data[key], key)
+
+
+def _plain(value: Any, key: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f'rig config field {key!r} must be an object, got {type(value).__name__}')
+    return value

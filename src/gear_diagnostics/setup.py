@@ -21,7 +21,9 @@ setup(
     zip_safe=True,
     maintainer='gear_twin developers',
     maintainer_email='gear-twin@example.com',
-    description='Gear condition diagnostics from transmission error: spectra, sidebands, mean ESD, metrics, fault location.',
+    description=(
+        'Gear condition diagnostics from transmission error: spectra, sidebands, mean ESD.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -21,7 +21,9 @@ setup(
     zip_safe=True,
     maintainer='gear_twin developers',
     maintainer_email='gear-twin@example.com',
-    description='Transmission error reconstruction from two optical encoder edge streams (angular method).',
+    description=(
+        'Transmission error reconstruction from two optical encoder edge streams (angular method).'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

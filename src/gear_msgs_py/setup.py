@@ -21,7 +21,9 @@ setup(
     zip_safe=True,
     maintainer='gear_twin developers',
     maintainer_email='gear-twin@example.com',
-    description='Topic contract of gear_twin: names, QoS, codecs (common_interfaces types only) and bag I/O.',
+    description=(
+        'Topic contract of gear_twin: names, QoS, codecs (standard types) and bag I/O.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -21,7 +21,9 @@ setup(
     zip_safe=True,
     maintainer='gear_twin developers',
     maintainer_email='gear-twin@example.com',
-    description='Digital twin of a geared drivetrain: 3D gear dynamics with pitting and simulated optical encoders.',
+    description=(
+        'Digital twin of a geared drivetrain: 3D gear dynamics, pits, optical encoders.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

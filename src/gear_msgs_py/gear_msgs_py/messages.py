@@ -7,6 +7,7 @@ stated dtype; the constructors convert (without copying when already right) and 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
@@ -51,7 +52,7 @@ class EdgeBatch:
         if self.encoder not in WHEELS:
             raise CodecError(f'edge batch encoder must be one of {WHEELS}, got {self.encoder!r}')
         if int(self.first_index) != self.first_index or self.first_index < 0:
-            raise CodecError(f'edge batch first_index must be an integer >= 0, got {self.first_index}')
+            raise CodecError(f'edge batch first_index must be >= 0, got {self.first_index}')
         if not 8 <= int(self.counter_bits) <= 32:
             raise CodecError(f'edge batch counter_bits must be in [8, 32], got {self.counter_bits}')
         ticks = np.asarray(self.edge_ticks)
@@ -90,7 +91,7 @@ class EdgeBatch:
         if not batches:
             raise CodecError('cannot concatenate an empty list of edge batches')
         first = batches[0]
-        for prev, nxt in zip(batches, batches[1:], strict=False):
+        for prev, nxt in itertools.pairwise(batches):
             if (nxt.encoder, nxt.counter_bits) != (first.encoder, first.counter_bits):
                 raise CodecError('edge batches of different encoders or counter widths')
             if nxt.first_index != prev.next_index:
@@ -182,7 +183,9 @@ class Spectrum(_Columns):
     )
 
     @classmethod
-    def of_window(cls, frequency_hz: np.ndarray, amplitude: np.ndarray, first_edge: int) -> Spectrum:
+    def of_window(
+        cls, frequency_hz: np.ndarray, amplitude: np.ndarray, first_edge: int
+    ) -> Spectrum:
         """Build a spectrum whose lines all belong to the window starting at ``first_edge``."""
         freq = np.asarray(frequency_hz, dtype=np.float64)
         return cls(freq, amplitude, np.full(len(freq), first_edge, dtype=np.int64))

@@ -30,7 +30,9 @@ FZG_PINION_TORQUE_NM: Mapping[int, float] = {
 }
 
 
-def _finite(name: str, value: float, *, positive: bool = False, non_negative: bool = False) -> float:
+def _finite(
+    name: str, value: float, *, positive: bool = False, non_negative: bool = False
+) -> float:
     """Return ``value`` as float, or raise ConfigError naming ``name`` if it is not acceptable."""
     try:
         number = float(value)
@@ -189,7 +191,7 @@ class RigConfig:
             )
         names = [e.name for e in self.encoders]
         if sorted(names) != sorted(WHEELS):
-            raise ConfigError(f'encoders must be exactly one pinion and one gear encoder, got {names}')
+            raise ConfigError(f'encoders must be one pinion and one gear encoder, got {names}')
 
     def encoder(self, name: str) -> Encoder:
         """Return the encoder called ``name`` ('pinion' or 'gear')."""
@@ -241,7 +243,8 @@ class RigConfig:
         if not isinstance(data, Mapping):
             raise ConfigError(f'rig config must be a JSON object, got {type(data).__name__}')
         if data.get('schema') != SCHEMA_NAME:
-            raise ConfigError(f'rig config schema must be {SCHEMA_NAME!r}, got {data.get("schema")!r}')
+            got = data.get('schema')
+            raise ConfigError(f'rig config schema must be {SCHEMA_NAME!r}, got {got!r}')
         version = data.get('schema_version')
         if version != SCHEMA_VERSION:
             raise ConfigError(

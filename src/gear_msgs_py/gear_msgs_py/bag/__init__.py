@@ -1,0 +1,17 @@
+"""Bag I/O of the contract: a crash-tolerant MCAP writer, a decoding reader, recovery."""
+
+from gear_msgs_py.bag.reader import BagMessage, RecordedRun, load_run, read_messages
+from gear_msgs_py.bag.recovery import RecoveryReport, recover_bag, stream_mcap
+from gear_msgs_py.bag.writer import BagWriter, terminate_as_exit
+
+__all__ = [
+    'BagMessage',
+    'BagWriter',
+    'RecordedRun',
+    'RecoveryReport',
+    'load_run',
+    'read_messages',
+    'recover_bag',
+    'stream_mcap',
+    'terminate_as_exit',
+]

@@ -1,0 +1,103 @@
+"""`recorder` node: records contract topics raw into an MCAP bag (``ros2 bag record`` stand-in).
+
+Subscribes with raw=True (no deserialisation) using each topic's contract QoS, so the latched
+config is received by a late recorder too, and writes the bytes with the receive time through
+the contract's BagWriter. The bag is closed on Ctrl-C, SIGTERM and normal ends; a SIGKILL loses
+at most the last ``flush_interval_s`` (recover with ``gear-bag recover BAG``).
+
+Parameters:
+    output (str): bag directory to create (required to be new). Default ``gear_twin_<time>``.
+    topics (str[]): topic names to record; default every contract topic.
+    flush_interval_s (float): flush period, s (0.05..60, default 1.0).
+    duration_s (float): stop after this long, s (0 = until stopped).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+
+from gear_msgs_py.bag import BagWriter, terminate_as_exit
+from gear_msgs_py.ros_interop import raw_subscription, run_node
+from gear_msgs_py.topics import ALL_TOPICS, CLOCK
+
+
+class RecorderNode(Node):
+    """Record raw CDR of the contract topics into one bag."""
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        stamp = time.strftime('%Y%m%d_%H%M%S')
+        output = self.declare_parameter(
+            'output', f'gear_twin_{stamp}',
+            ParameterDescriptor(description='bag directory to create', read_only=True),
+        ).value
+        names = self.declare_parameter(
+            'topics', [t.name for t in ALL_TOPICS if t is not CLOCK],
+            ParameterDescriptor(description='topics to record', read_only=True),
+        ).value
+        flush = self.declare_parameter(
+            'flush_interval_s', 1.0,
+            ParameterDescriptor(
+                description='flush period, s', read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0)],
+            ),
+        ).value
+        duration = self.declare_parameter(
+            'duration_s', 0.0,
+            ParameterDescriptor(
+                description='stop after this long, s (0: until stopped)', read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e7)],
+            ),
+        ).value
+        by_name = {t.name.lstrip('/'): t for t in ALL_TOPICS}
+        unknown = [n for n in names if n.lstrip('/') not in by_name]
+        if unknown:
+            raise ValueError(f'recorder: topics {unknown} are not in the gear_twin contract')
+        self.writer = BagWriter(output, flush_interval_s=flush)
+        self.received: dict[str, int] = {}
+        self._subs = []
+        for name in names:
+            topic = by_name[name.lstrip('/')]
+            resolved = self.resolve_topic_name(name)
+            self.writer.add_topic(resolved, topic.msgtype, topic.qos)
+            self.received[resolved] = 0
+            self._subs.append(raw_subscription(self, topic, self._writer_for(resolved), name))
+        self.get_logger().info(f'recording {len(self._subs)} topics into {output}')
+        if duration > 0:
+            self._stop = self.create_timer(duration, self._finish)
+
+    def _writer_for(self, resolved: str) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            self.writer.write_raw(resolved, data, self.get_clock().now().nanoseconds)
+            self.received[resolved] += 1
+
+        return callback
+
+    def _finish(self) -> None:
+        self.get_logger().info(f'duration reached; recorded {self.received}')
+        raise SystemExit(0)
+
+    def close(self) -> None:
+        """Close the bag (index and metadata.yaml written)."""
+        self.writer.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``ros2 run gear_msgs_py recorder --ros-args -p output:=BAG``."""
+    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
+        print(__doc__)
+        return 0
+    with terminate_as_exit():
+        try:
+            return run_node(RecorderNode, args)
+        except SystemExit as exc:
+            return int(exc.code or 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

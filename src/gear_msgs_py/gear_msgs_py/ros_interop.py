@@ -1,0 +1,89 @@
+"""The rclpy side of the contract: QoS profiles, message classes, node start-up and shutdown.
+
+Only ROS node modules import this (it imports rclpy); cores and offline tools never do.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from gear_msgs_py.topics import Durability, QosSpec, Reliability, Topic
+
+
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """Return the rclpy QoS profile of a contract QoS spec."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=(
+            ReliabilityPolicy.RELIABLE
+            if spec.reliability is Reliability.RELIABLE
+            else ReliabilityPolicy.BEST_EFFORT
+        ),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL
+            if spec.durability is Durability.TRANSIENT_LOCAL
+            else DurabilityPolicy.VOLATILE
+        ),
+    )
+
+
+def message_class(msgtype: str) -> type:
+    """Import the rclpy class of a type name like 'std_msgs/msg/String'.
+
+    Raises:
+        ValueError: the name is malformed or the package is not installed.
+    """
+    try:
+        package, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise ValueError(f'message type {msgtype!r} is not available to rclpy here') from None
+
+
+def raw_publisher(node: Node, topic: Topic, name: str | None = None) -> Any:
+    """Create a publisher for a contract topic; publish CDR bytes with ``.publish(data)``."""
+    return node.create_publisher(
+        message_class(topic.msgtype), name or topic.name, qos_profile(topic.qos)
+    )
+
+
+def raw_subscription(
+    node: Node, topic: Topic, callback: Callable[[bytes], None], name: str | None = None
+) -> Any:
+    """Subscribe to a contract topic handing the callback raw CDR bytes (no deserialisation)."""
+    return node.create_subscription(
+        message_class(topic.msgtype), name or topic.name, callback,
+        qos_profile(topic.qos), raw=True,
+    )
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Init rclpy, spin the node made by ``factory`` until Ctrl-C/SIGTERM, shut down cleanly.
+
+    The node's ``close()`` method, if it has one, runs on every exit path (it is where recorders
+    close their bags).
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

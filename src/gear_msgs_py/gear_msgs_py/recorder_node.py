@@ -18,11 +18,10 @@ import sys
 import time
 from collections.abc import Callable
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from gear_msgs_py.bag import BagWriter, terminate_as_exit
-from gear_msgs_py.ros_interop import raw_subscription, run_node
+from gear_msgs_py.ros_interop import declare, raw_subscription, run_node
 from gear_msgs_py.topics import ALL_TOPICS, CLOCK
 
 
@@ -32,28 +31,14 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__('recorder')
         stamp = time.strftime('%Y%m%d_%H%M%S')
-        output = self.declare_parameter(
-            'output', f'gear_twin_{stamp}',
-            ParameterDescriptor(description='bag directory to create', read_only=True),
-        ).value
-        names = self.declare_parameter(
-            'topics', [t.name for t in ALL_TOPICS if t is not CLOCK],
-            ParameterDescriptor(description='topics to record', read_only=True),
-        ).value
-        flush = self.declare_parameter(
-            'flush_interval_s', 1.0,
-            ParameterDescriptor(
-                description='flush period, s', read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0)],
-            ),
-        ).value
-        duration = self.declare_parameter(
-            'duration_s', 0.0,
-            ParameterDescriptor(
-                description='stop after this long, s (0: until stopped)', read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e7)],
-            ),
-        ).value
+        output = declare(self, 'output', f'gear_twin_{stamp}', 'bag directory to create',
+                         read_only=True)
+        names = declare(self, 'topics', [t.name for t in ALL_TOPICS if t is not CLOCK],
+                        'topics to record', read_only=True)
+        flush = declare(self, 'flush_interval_s', 1.0, 'flush period, s', low=0.05, high=60.0,
+                        read_only=True)
+        duration = declare(self, 'duration_s', 0.0, 'stop after this long, s (0: until stopped)',
+                           low=0.0, high=1e7, read_only=True)
         by_name = {t.name.lstrip('/'): t for t in ALL_TOPICS}
         unknown = [n for n in names if n.lstrip('/') not in by_name]
         if unknown:

@@ -1,0 +1,117 @@
+"""`player` node: republishes a bag with its original timing (``ros2 bag play`` stand-in).
+
+Messages go out as the recorded CDR bytes (no re-encoding) on publishers with the recorded QoS,
+so latched topics are latched again and consumers cannot tell a replay from a live run.
+Contract topics are published under their relative names (the player's namespace applies);
+``/diagnostics`` and ``/clock`` stay absolute.
+
+Parameters:
+    bag (str): bag directory to play (required).
+    rate (float): time scale, 0.01..100 (default 1.0: recorded timing).
+    loop (bool): start again at the end (default false).
+    start_offset_s (float): skip this much of the recording, s (default 0).
+    topics (str[]): topics to play (default: all of the bag's).
+    wait_for_subscribers_s (float): before playing, wait up to this long until every played
+        non-latched topic has a subscriber (default 0: do not wait).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.node import Node
+
+from gear_msgs_py.bag import read_messages
+from gear_msgs_py.bag.reader import BagMessage
+from gear_msgs_py.ros_interop import declare, message_class, qos_profile, run_node
+
+
+def _publish_name(msg: BagMessage) -> str:
+    if msg.contract is not None and not msg.contract.name.startswith('/'):
+        return msg.contract.name
+    return msg.topic
+
+
+class PlayerNode(Node):
+    """Publish a recorded bag with its recorded timing."""
+
+    def __init__(self) -> None:
+        super().__init__('player')
+        bag = declare(self, 'bag', '', 'bag directory to play', read_only=True)
+        self.rate = declare(self, 'rate', 1.0, 'time scale', low=0.01, high=100.0, read_only=True)
+        self.loop = declare(self, 'loop', False, 'start again at the end', read_only=True)
+        offset_s = declare(self, 'start_offset_s', 0.0, 'skip this much of the recording, s',
+                           low=0.0, high=1e7, read_only=True)
+        self.offset_ns = int(offset_s * 1e9)
+        wanted = declare(self, 'topics', [''], 'topics to play (empty: all)', read_only=True)
+        self.wait_s = declare(self, 'wait_for_subscribers_s', 0.0,
+                              'wait for subscribers before playing, s', low=0.0, high=600.0,
+                              read_only=True)
+        if not bag:
+            raise ValueError('player: parameter bag is required (-p bag:=PATH)')
+        self.wanted = {w.lstrip('/') for w in wanted if w}
+        self.messages = [m for m in read_messages(bag) if self._wanted(m)]
+        if not self.messages:
+            raise ValueError(f'player: bag {bag} holds no message on the requested topics')
+        self.publishers_by_topic = {}
+        for msg in self.messages:
+            if msg.topic not in self.publishers_by_topic:
+                self.publishers_by_topic[msg.topic] = self.create_publisher(
+                    message_class(msg.msgtype), _publish_name(msg), qos_profile(msg.qos))
+        self.published = 0
+        self.done = threading.Event()
+        self._thread = threading.Thread(target=self._play, daemon=True)
+        self._thread.start()
+        self.get_logger().info(f'playing {len(self.messages)} messages from {bag}')
+
+    def _wanted(self, msg: BagMessage) -> bool:
+        return not self.wanted or msg.topic.lstrip('/') in self.wanted
+
+    def _wait_for_subscribers(self) -> None:
+        deadline = time.monotonic() + self.wait_s
+        pending = [
+            (t, p) for t, p in self.publishers_by_topic.items()
+            if not next(m for m in self.messages if m.topic == t).qos.latched
+        ]
+        while pending and time.monotonic() < deadline:
+            pending = [(t, p) for t, p in pending if p.get_subscription_count() == 0]
+            time.sleep(0.05)
+        if pending:
+            self.get_logger().warning(f'playing without subscribers on {[t for t, _ in pending]}')
+
+    def _play(self) -> None:
+        if self.wait_s > 0:
+            self._wait_for_subscribers()
+        first = self.messages[0].t_ns
+        while True:
+            start = time.monotonic()
+            for msg in self.messages:
+                rel = msg.t_ns - first
+                if rel < self.offset_ns and not msg.qos.latched:
+                    continue
+                due = start + max(0, rel - self.offset_ns) / 1e9 / self.rate
+                delay = due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                self.publishers_by_topic[msg.topic].publish(msg.data)
+                self.published += 1
+            if not self.loop:
+                break
+        self.get_logger().info(f'finished: {self.published} messages published')
+        self.done.set()
+        rclpy.try_shutdown()  # ends spin in main(), like ros2 bag play ending
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``ros2 run gear_msgs_py player --ros-args -p bag:=BAG``."""
+    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
+        print(__doc__)
+        return 0
+    return run_node(PlayerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,374 @@
+"""Implicit Newmark integration of Eq. 3 with the unilateral contact loop at every step.
+
+Eq. 3, M X'' + C X' + K(t, X) X = F0 + Fe1(t, X) + Fe2(t), is integrated with Newmark's
+average-acceleration scheme (beta 1/4, gamma 1/2). The mesh terms of Eq. 4-5 are written as
+the non-linear mesh force U g(p): every potential contact point M_ij has the structural vector
+V(M_ij) = U c_ij (Eq. 2 is affine in the point's base-plane coordinates, c_ij = {1, s, z}),
+so the mesh sees the structure only through the three numbers p = U^T X (mesh_coupling.py).
+
+Per step the structural part is linear and constant: with Khat = K_c + a0 M + a1 C factorised
+once (its inverse kept dense, 36x36), X_{n+1} = y - Z g(p) where y = Khat^-1 r_n (Newmark
+right-hand side) and Z = Khat^-1 U. The contact problem then reduces to three unknowns,
+p + S g(p) = U^T y with S = U^T Z, solved by a semi-smooth Newton iteration: each iterate
+recomputes Delta(M_ij) = c_ij . p - e(M_ij) (Eq. 1) at every potential cell, drops the cells with
+Delta <= 0 (Heaviside of Eq. 4-5: compressive loads only, no penetration outside the contact
+zone), updates the Lundberg tangent stiffness, and repeats until the contact set and loads are
+consistent. This is algebraically the full 36-DOF Newton step (Woodbury identity), not a
+reduction: the physics is identical to assembling K(t, X) of Eq. 4 every iteration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from gear_twin_sim.dynamics.errors import SolverError
+from gear_twin_sim.mesh.lundberg import cell_load
+
+BETA = 0.25
+GAMMA = 0.5
+
+#: Per-step output channels of the compiled loop (columns of the ``out`` array).
+OUT_TE_RAD = 0          # true TE at the gear bodies, pinion rad (theta2 + Z2/Z1 theta5)
+OUT_DEFLECTION_M = 1    # mesh approach A^T X at the face centre (m)
+OUT_FORCE_N = 2         # total normal mesh force (N)
+OUT_LOADED_CELLS = 3    # number of cells carrying load
+OUT_ACTIVE_CELLS = 4    # number of potential cells inside the contact zone
+OUT_TOOTH_PAIRS = 5     # tooth pairs carrying load (contact ratio in use)
+OUT_ITERATIONS = 6      # contact-loop iterations of the step
+OUT_PINION_ANGLE = 7    # elastic angle of the pinion encoder node (rad, about z)
+OUT_GEAR_ANGLE = 8      # elastic angle of the gear encoder node (rad, about z)
+OUT_PINION_SPEED = 9    # elastic speed of the pinion encoder node (rad/s)
+OUT_GEAR_SPEED = 10     # elastic speed of the gear encoder node (rad/s)
+OUT_CONVERGED = 11      # 1 when the contact loop met its tolerance
+N_OUT = 12
+
+
+@dataclass(frozen=True)
+class NewmarkOperators:
+    """Constant matrices of one time step size (see the module docstring)."""
+
+    dt_s: float
+    a_x: np.ndarray      # Khat^-1 (a0 M + a1 C)
+    a_v: np.ndarray      # Khat^-1 (a2 M + a4 C)
+    a_a: np.ndarray      # Khat^-1 (a3 M + a5 C)
+    y_force: np.ndarray  # Khat^-1 F0
+    y_inertial: np.ndarray  # Khat^-1 (-M R): Fe2 per unit rigid-body acceleration
+    z: np.ndarray        # Khat^-1 U
+    s: np.ndarray        # U^T Khat^-1 U
+    u: np.ndarray        # structural basis U (n x 3)
+    coefficients: np.ndarray  # a0..a5
+
+
+def newmark_coefficients(dt_s: float) -> np.ndarray:
+    """Return Newmark's a0..a5 for beta 1/4, gamma 1/2 and step ``dt_s``."""
+    if not np.isfinite(dt_s) or dt_s <= 0.0:
+        raise SolverError(f'time step must be a finite number > 0, got {dt_s!r}')
+    b, g, h = BETA, GAMMA, dt_s
+    return np.array([
+        1.0 / (b * h * h), g / (b * h), 1.0 / (b * h), 1.0 / (2 * b) - 1.0,
+        g / b - 1.0, h * (g / (2 * b) - 1.0),
+    ])
+
+
+def newmark_operators(
+    mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray,
+    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float,
+) -> NewmarkOperators:
+    """Factorise the structural part for step ``dt_s`` and return the step operators.
+
+    Args:
+        mass, damping, stiffness: M, C and K_c (n x n).
+        force: F0, the nominal torque vector (n).
+        basis: U (n x 3), V(M) = U {1, s, z} (mesh_coupling.structural_basis); zeros if no mesh.
+        rigid_mode: R (n), the DOF pattern of a unit rigid-body rotation (Fe2 = -M R theta_r'').
+        dt_s: time step (s).
+
+    Returns:
+        The operators of the compiled loop.
+    """
+    a = newmark_coefficients(dt_s)
+    k_hat = stiffness + a[0] * mass + a[1] * damping
+    k_inv = np.linalg.inv(k_hat)
+    k_inv = 0.5 * (k_inv + k_inv.T)
+    z = k_inv @ basis
+    return NewmarkOperators(
+        dt_s=dt_s,
+        a_x=k_inv @ (a[0] * mass + a[1] * damping),
+        a_v=k_inv @ (a[2] * mass + a[4] * damping),
+        a_a=k_inv @ (a[3] * mass + a[5] * damping),
+        y_force=k_inv @ force,
+        y_inertial=-(k_inv @ (mass @ rigid_mode)),
+        z=np.ascontiguousarray(z),
+        s=np.ascontiguousarray(basis.T @ z),
+        u=np.ascontiguousarray(basis),
+        coefficients=a,
+    )
+
+
+@nb.njit(cache=True)
+def _solve3(j: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
+    """Solve the 3x3 system j out = f by Cramer's rule (j is well conditioned: I + S G)."""
+    c00 = j[1, 1] * j[2, 2] - j[1, 2] * j[2, 1]
+    c01 = j[1, 2] * j[2, 0] - j[1, 0] * j[2, 2]
+    c02 = j[1, 0] * j[2, 1] - j[1, 1] * j[2, 0]
+    det = j[0, 0] * c00 + j[0, 1] * c01 + j[0, 2] * c02
+    inv = 1.0 / det
+    out[0] = inv * (f[0] * c00 + f[1] * (j[0, 2] * j[2, 1] - j[0, 1] * j[2, 2])
+                    + f[2] * (j[0, 1] * j[1, 2] - j[0, 2] * j[1, 1]))
+    out[1] = inv * (f[0] * c01 + f[1] * (j[0, 0] * j[2, 2] - j[0, 2] * j[2, 0])
+                    + f[2] * (j[0, 2] * j[1, 0] - j[0, 0] * j[1, 2]))
+    out[2] = inv * (f[0] * c02 + f[1] * (j[0, 1] * j[2, 0] - j[0, 0] * j[2, 1])
+                    + f[2] * (j[0, 0] * j[1, 1] - j[0, 1] * j[1, 0]))
+
+
+@nb.njit(cache=True)
+def contact_solve(
+    p: np.ndarray, p_target: np.ndarray, s: np.ndarray,
+    line: np.ndarray, axial: np.ndarray, length: np.ndarray, compliance: np.ndarray,
+    separation: np.ndarray, radius: np.ndarray, n_cells: int, coefficient: float, offset: float,
+    tolerance_m: float, max_iterations: int, g: np.ndarray, w: np.ndarray, k: np.ndarray,
+) -> int:
+    """Solve p + S g(p) = p_target for the mesh coordinates p (the unilateral contact loop).
+
+    Args:
+        p: start value, overwritten by the solution (3).
+        p_target: U^T y (3).
+        s: S (3 x 3); zero for a quasi-static solve with S = U^T K_c^-1 U.
+        line, axial, length, compliance, separation, radius: per-cell arrays of the
+            potential cells (first ``n_cells`` used): base-plane coordinates s and z (m),
+            cell length (m), linear compliance (m^2/N), e(M_ij) (m), equivalent radius of
+            curvature (m).
+        coefficient, offset: Lundberg's c_L and A0 (mesh.lundberg); c_L = 0 is the linear law.
+        tolerance_m: convergence bound on the deflection change of every cell (m).
+        max_iterations: iteration limit.
+        g: out, generalised mesh force {sum F, sum F s, sum F z} (3).
+        w, k: work arrays, per-cell load (N/m) and tangent stiffness (N/m^2).
+
+    Returns:
+        Iterations used, negated when the tolerance was not met.
+    """
+    big_g = np.zeros((3, 3))
+    jac = np.zeros((3, 3))
+    res = np.zeros(3)
+    dp = np.zeros(3)
+    s_max = 0.0
+    z_max = 0.0
+    for c in range(n_cells):
+        s_max = max(s_max, abs(line[c]))
+        z_max = max(z_max, abs(axial[c]))
+    for it in range(1, max_iterations + 1):
+        g[:] = 0.0
+        big_g[:, :] = 0.0
+        for c in range(n_cells):
+            delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
+            load, tangent = cell_load(delta, compliance[c], radius[c], coefficient, offset)
+            w[c] = load
+            k[c] = tangent
+            if load > 0.0 or tangent > 0.0:
+                fl = load * length[c]
+                kl = tangent * length[c]
+                cs = line[c]
+                cz = axial[c]
+                g[0] += fl
+                g[1] += fl * cs
+                g[2] += fl * cz
+                big_g[0, 0] += kl
+                big_g[0, 1] += kl * cs
+                big_g[0, 2] += kl * cz
+                big_g[1, 1] += kl * cs * cs
+                big_g[1, 2] += kl * cs * cz
+                big_g[2, 2] += kl * cz * cz
+        big_g[1, 0] = big_g[0, 1]
+        big_g[2, 0] = big_g[0, 2]
+        big_g[2, 1] = big_g[1, 2]
+        for i in range(3):
+            res[i] = p[i] - p_target[i] + s[i, 0] * g[0] + s[i, 1] * g[1] + s[i, 2] * g[2]
+            for j in range(3):
+                jac[i, j] = (1.0 if i == j else 0.0) + (
+                    s[i, 0] * big_g[0, j] + s[i, 1] * big_g[1, j] + s[i, 2] * big_g[2, j])
+        _solve3(jac, res, dp)
+        for i in range(3):
+            p[i] -= dp[i]
+        change = abs(dp[0]) + s_max * abs(dp[1]) + z_max * abs(dp[2])
+        if change < tolerance_m:
+            # A last evaluation at the converged p keeps loads consistent with the contact set.
+            g[:] = 0.0
+            for c in range(n_cells):
+                delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
+                load, tangent = cell_load(delta, compliance[c], radius[c], coefficient, offset)
+                w[c] = load
+                k[c] = tangent
+                fl = load * length[c]
+                g[0] += fl
+                g[1] += fl * line[c]
+                g[2] += fl * axial[c]
+            return it
+    return -max_iterations
+
+
+@nb.njit(cache=True)
+def run_steps(
+    x: np.ndarray, v: np.ndarray, acc: np.ndarray, p: np.ndarray,
+    a_x: np.ndarray, a_v: np.ndarray, a_a: np.ndarray, y_force: np.ndarray,
+    y_inertial: np.ndarray, z: np.ndarray, s: np.ndarray, u: np.ndarray,
+    coefficients: np.ndarray, dt_s: float, rigid_accel: np.ndarray,
+    n_cells: np.ndarray, line: np.ndarray, axial: np.ndarray, length: np.ndarray,
+    compliance: np.ndarray, separation: np.ndarray, radius: np.ndarray, pair: np.ndarray,
+    coefficient: float, offset: float, dofs: np.ndarray, ratio: float,
+    tolerance_m: float, max_iterations: int, out: np.ndarray,
+) -> int:
+    """Advance the state (x, v, acc, p) by ``out.shape[0]`` Newmark steps (compiled hot loop).
+
+    Args:
+        x, v, acc: displacement, velocity and acceleration (n), updated in place.
+        p: mesh coordinates U^T x (3), updated in place (the contact loop's start value).
+        a_x .. coefficients: NewmarkOperators fields.
+        dt_s: time step (s).
+        rigid_accel: rigid-body pinion angular acceleration at the end of each step (rad/s^2).
+        n_cells: potential cells at the end of each step; the per-cell 2-D arrays below hold
+            them packed in their first n_cells[i] columns (mesh_coupling.CellHistory).
+        pair: per-cell tooth-pair index (for the count of pairs in contact).
+        coefficient, offset: Lundberg parameters (c_L = 0: linear cells).
+        dofs: global DOF of theta at [pinion gear node, gear gear node, pinion encoder node,
+            gear encoder node].
+        ratio: Z2 / Z1.
+        tolerance_m, max_iterations: contact-loop convergence.
+        out: (steps, N_OUT) per-step outputs, filled.
+
+    Returns:
+        Number of steps whose contact loop missed its tolerance.
+    """
+    n = x.size
+    a0 = coefficients[0]
+    a2 = coefficients[2]
+    a3 = coefficients[3]
+    max_cells = line.shape[1]
+    y = np.empty(n)
+    p_target = np.empty(3)
+    g = np.zeros(3)
+    w = np.zeros(max(max_cells, 1))
+    k = np.zeros(max(max_cells, 1))
+    seen = np.empty(max(max_cells, 1), dtype=np.int64)
+    failures = 0
+    for step in range(out.shape[0]):
+        ra = rigid_accel[step]
+        for i in range(n):
+            acc_i = y_force[i] + ra * y_inertial[i]
+            for j in range(n):
+                acc_i += a_x[i, j] * x[j] + a_v[i, j] * v[j] + a_a[i, j] * acc[j]
+            y[i] = acc_i
+        for r in range(3):
+            total = 0.0
+            for i in range(n):
+                total += u[i, r] * y[i]
+            p_target[r] = total
+        nc = n_cells[step]
+        its = contact_solve(
+            p, p_target, s, line[step], axial[step], length[step], compliance[step],
+            separation[step], radius[step], nc, coefficient, offset, tolerance_m,
+            max_iterations, g, w, k,
+        )
+        if its < 0:
+            failures += 1
+        for i in range(n):
+            x_new = y[i] - (z[i, 0] * g[0] + z[i, 1] * g[1] + z[i, 2] * g[2])
+            acc_new = a0 * (x_new - x[i]) - a2 * v[i] - a3 * acc[i]
+            v[i] += dt_s * 0.5 * (acc[i] + acc_new)
+            acc[i] = acc_new
+            x[i] = x_new
+        loaded = 0
+        pairs = 0
+        for c in range(nc):
+            if w[c] > 0.0:
+                loaded += 1
+                new_pair = True
+                for q in range(pairs):
+                    if seen[q] == pair[step, c]:
+                        new_pair = False
+                        break
+                if new_pair:
+                    seen[pairs] = pair[step, c]
+                    pairs += 1
+        row = out[step]
+        row[OUT_TE_RAD] = x[dofs[0]] + ratio * x[dofs[1]]
+        row[OUT_DEFLECTION_M] = p[0]
+        row[OUT_FORCE_N] = g[0]
+        row[OUT_LOADED_CELLS] = loaded
+        row[OUT_ACTIVE_CELLS] = nc
+        row[OUT_TOOTH_PAIRS] = pairs
+        row[OUT_ITERATIONS] = abs(its)
+        row[OUT_PINION_ANGLE] = x[dofs[2]]
+        row[OUT_GEAR_ANGLE] = x[dofs[3]]
+        row[OUT_PINION_SPEED] = v[dofs[2]]
+        row[OUT_GEAR_SPEED] = v[dofs[3]]
+        row[OUT_CONVERGED] = 1.0 if its > 0 else 0.0
+    return failures
+
+
+def check_failures(failures: int, steps: int) -> None:
+    """Raise SolverError when the contact loop failed on any step.
+
+    Raises:
+        SolverError: ``failures`` > 0.
+    """
+    if failures:
+        raise SolverError(
+            f'the contact loop missed its tolerance on {failures} of {steps} steps; '
+            'reduce the time step or raise max_iterations'
+        )
+
+
+@dataclass
+class LinearRun:
+    """Displacements and velocities of a mesh-free run, one row per step end."""
+
+    x: np.ndarray
+    v: np.ndarray
+
+
+def integrate_linear(
+    mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray,
+    x0: np.ndarray, v0: np.ndarray, dt_s: float, steps: int,
+    rigid_mode: np.ndarray | None = None, rigid_accel: np.ndarray | None = None,
+) -> LinearRun:
+    """Integrate M x'' + C x' + K x = F (+ Fe2) without mesh, through the compiled loop.
+
+    Args:
+        mass, damping, stiffness: n x n matrices.
+        force: constant load (n).
+        x0, v0: initial state (n); the initial acceleration follows from the equation.
+        dt_s: time step (s).
+        steps: number of steps.
+        rigid_mode, rigid_accel: optional Fe2 = -M R theta_r'' (R pattern, per-step values).
+
+    Returns:
+        The state after every step (steps x n each).
+    """
+    n = mass.shape[0]
+    if steps < 1:
+        raise SolverError(f'steps must be >= 1, got {steps}')
+    mode = np.zeros(n) if rigid_mode is None else np.asarray(rigid_mode, float)
+    accel = np.zeros(steps) if rigid_accel is None else np.asarray(rigid_accel, float)
+    ops = newmark_operators(mass, damping, stiffness, force, np.zeros((n, 3)), mode, dt_s)
+    x = np.array(x0, dtype=float)
+    v = np.array(v0, dtype=float)
+    acc = np.linalg.solve(mass, force - damping @ v - stiffness @ x) - mode * accel[0]
+    xs = np.empty((steps, n))
+    vs = np.empty((steps, n))
+    empty = np.zeros((1, 0))
+    dofs = np.zeros(4, dtype=np.int64)
+    p = np.zeros(3)
+    for step in range(steps):
+        out = np.empty((1, N_OUT))
+        run_steps(
+            x, v, acc, p, ops.a_x, ops.a_v, ops.a_a, ops.y_force, ops.y_inertial, ops.z,
+            ops.s, ops.u, ops.coefficients, dt_s, accel[step:step + 1], np.zeros(1, np.int64),
+            empty, empty, empty, empty, empty, empty, np.zeros((1, 0), np.int64), 0.0, 0.0,
+            dofs, 1.0, 1e-12, 5, out,
+        )
+        xs[step] = x
+        vs[step] = v
+    return LinearRun(xs, vs)

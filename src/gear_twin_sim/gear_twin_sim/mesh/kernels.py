@@ -1,0 +1,271 @@
+"""Numba kernels of the thin-slice mesh model: cells at a position, cell loads, static contact.
+
+Everything here works on plain numpy arrays so that the dynamic solver can call it from its own
+@njit step loop. `params` is the tuple returned by `MeshModel.kernel_params()`:
+
+    (scalars f8[:], ints i8[:], compliance_table f8[:], modifications f8[2, 8],
+     pitch_pinion f8[Z1], pitch_gear f8[Z2], pit_ints i8[:, 5], pit_floats f8[:, 9],
+     pit_vertices f8[:, 2])
+
+Cell outputs are fixed-size, padded arrays: `cells_float[F_*, max_cells]` and
+`cells_int[I_*, max_cells]` (`I_ACTIVE` = 1 for a cell on the active flank area).
+
+Kinematics (rigid bodies): contact line of tooth pair n lies at
+    s_n(z) = r_b1 theta_1 + s_I - n p_b + z tan(beta_b)
+along the line of action from T1 (s_I: pitch point), z from the face centre. Pair n meshes pinion
+tooth n mod Z1 with gear tooth n mod Z2, so at theta_1 = 0 pinion tooth 0 and gear tooth 0 touch
+at the pitch point at mid face, and teeth are numbered in the order they enter the mesh.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from gear_twin_sim.mesh.lundberg import cell_load
+from gear_twin_sim.mesh.pits import pit_depth
+from gear_twin_sim.mesh.separations import modification_separation
+
+# scalars
+(S_BASE_RADIUS_PINION, S_BASE_PITCH, S_PATH_START, S_PATH_END, S_PITCH_POINT, S_TAN_BETA_B,
+ S_COS_BETA_B, S_FACE_WIDTH, S_LINE_OF_ACTION, S_TABLE_START, S_TABLE_STEP, S_CONTACT_COEF,
+ S_CONTACT_OFFSET) = range(13)
+N_SCALARS = 13
+# ints
+I_PINION_TEETH, I_GEAR_TEETH, I_CELLS_PER_LINE, I_MAX_LINES, I_MAX_CELLS, I_PITS = range(6)
+N_INTS = 6
+# cells_float rows
+F_LINE, F_AXIAL, F_LENGTH, F_COMPLIANCE, F_SEPARATION, F_RADIUS = range(6)
+N_FLOAT_FIELDS = 6
+# cells_int rows
+C_PINION_TOOTH, C_GEAR_TOOTH, C_PAIR, C_ACTIVE = range(4)
+N_INT_FIELDS = 4
+
+
+@numba.njit(cache=True)
+def _table_value(table: np.ndarray, start: float, step: float, s: float) -> float:
+    x = (s - start) / step
+    i = math.floor(x)
+    if i < 0:
+        return table[0]
+    if i >= table.shape[0] - 1:
+        return table[table.shape[0] - 1]
+    f = x - i
+    return table[i] * (1.0 - f) + table[i + 1] * f
+
+
+@numba.njit(cache=True)
+def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
+                 cells_int: np.ndarray) -> int:
+    """Fill every potential contact cell at a rigid-body pinion angle; return the active count.
+
+    Args:
+        params: tuple from `MeshModel.kernel_params()`.
+        pinion_angle_rad: rigid-body pinion rotation in the drive direction.
+        cells_float: (N_FLOAT_FIELDS, max_cells) output, F_* rows.
+        cells_int: (N_INT_FIELDS, max_cells) output, C_* rows.
+
+    Returns:
+        Number of active cells (they are not compacted: use the C_ACTIVE mask).
+    """
+    scalars, ints, table, modifications = params[0], params[1], params[2], params[3]
+    pitch_pinion, pitch_gear = params[4], params[5]
+    pit_ints, pit_floats, pit_vertices = params[6], params[7], params[8]
+    z1 = ints[I_PINION_TEETH]
+    z2 = ints[I_GEAR_TEETH]
+    per_line = ints[I_CELLS_PER_LINE]
+    n_lines = ints[I_MAX_LINES]
+    n_pits = ints[I_PITS]
+    pb = scalars[S_BASE_PITCH]
+    s_start = scalars[S_PATH_START]
+    s_end = scalars[S_PATH_END]
+    tan_b = scalars[S_TAN_BETA_B]
+    cos_b = scalars[S_COS_BETA_B]
+    face = scalars[S_FACE_WIDTH]
+    loa = scalars[S_LINE_OF_ACTION]
+    table_start = scalars[S_TABLE_START]
+    table_step = scalars[S_TABLE_STEP]
+    dz = face / per_line
+    centre0 = scalars[S_BASE_RADIUS_PINION] * pinion_angle_rad + scalars[S_PITCH_POINT]
+    first_pair = math.ceil((centre0 - s_end - 0.5 * face * tan_b) / pb - 1e-12)
+    active_count = 0
+    for line in range(n_lines):
+        pair = first_pair + line
+        centre = centre0 - pair * pb
+        pinion_tooth = pair % z1
+        gear_tooth = pair % z2
+        if tan_b > 0.0:
+            z_low = (s_start - centre) / tan_b
+            z_high = (s_end - centre) / tan_b
+        elif s_start <= centre <= s_end:
+            z_low = -np.inf
+            z_high = np.inf
+        else:
+            z_low = np.inf
+            z_high = -np.inf
+        for j in range(per_line):
+            c = line * per_line + j
+            cells_int[C_PINION_TOOTH, c] = pinion_tooth
+            cells_int[C_GEAR_TOOTH, c] = gear_tooth
+            cells_int[C_PAIR, c] = pair
+            z0 = max(-0.5 * face + j * dz, z_low)
+            z1_ = min(-0.5 * face + (j + 1) * dz, z_high)
+            if z1_ - z0 <= 1e-9 * dz:
+                cells_int[C_ACTIVE, c] = 0
+                for f in range(N_FLOAT_FIELDS):
+                    cells_float[f, c] = 0.0
+                continue
+            z = 0.5 * (z0 + z1_)
+            s = centre + z * tan_b
+            roll_gear = loa - s
+            e = modification_separation(modifications[0], s, s_end, s_start, z, face)
+            e += modification_separation(modifications[1], roll_gear, loa - s_start,
+                                         loa - s_end, z, face)
+            e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
+            if n_pits > 0:
+                e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 0, pinion_tooth,
+                               s, z)
+                e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 1, gear_tooth,
+                               roll_gear, z)
+            cells_int[C_ACTIVE, c] = 1
+            active_count += 1
+            cells_float[F_LINE, c] = s
+            cells_float[F_AXIAL, c] = z
+            cells_float[F_LENGTH, c] = (z1_ - z0) / cos_b
+            # Transverse compliance per unit face width -> per unit contact length.
+            cells_float[F_COMPLIANCE, c] = _table_value(table, table_start, table_step,
+                                                        s) * cos_b
+            cells_float[F_SEPARATION, c] = e
+            cells_float[F_RADIUS, c] = s * roll_gear / (loa * cos_b)
+    return active_count
+
+
+@numba.njit(cache=True)
+def cell_load_kernel(params, deflection_m: np.ndarray, cells_float: np.ndarray,
+                     cells_int: np.ndarray, load_n_per_m: np.ndarray,
+                     stiffness_n_per_m2: np.ndarray) -> None:
+    """Per-cell load per unit length and tangent stiffness for the local deflections Delta.
+
+    Args:
+        params: tuple from `MeshModel.kernel_params()`.
+        deflection_m: Delta(M_ij) of Eq. 1 per cell (max_cells).
+        cells_float: cell float rows from `cells_kernel`.
+        cells_int: cell int rows from `cells_kernel`.
+        load_n_per_m: output w per cell (0 where inactive or Delta <= 0).
+        stiffness_n_per_m2: output dw/dDelta per cell (0 where inactive or Delta <= 0).
+    """
+    scalars = params[0]
+    coefficient = scalars[S_CONTACT_COEF]
+    offset = scalars[S_CONTACT_OFFSET]
+    for c in range(deflection_m.shape[0]):
+        if cells_int[C_ACTIVE, c] == 0 or deflection_m[c] <= 0.0:
+            load_n_per_m[c] = 0.0
+            stiffness_n_per_m2[c] = 0.0
+            continue
+        w, k = cell_load(deflection_m[c], cells_float[F_COMPLIANCE, c], cells_float[F_RADIUS, c],
+                         coefficient, offset)
+        load_n_per_m[c] = w
+        stiffness_n_per_m2[c] = k
+
+
+@numba.njit(cache=True)
+def _normal_force(params, approach_normal_m: float, cells_float: np.ndarray,
+                  cells_int: np.ndarray, deflection: np.ndarray, load: np.ndarray,
+                  stiffness: np.ndarray) -> tuple[float, float]:
+    for c in range(deflection.shape[0]):
+        deflection[c] = approach_normal_m - cells_float[F_SEPARATION, c]
+    cell_load_kernel(params, deflection, cells_float, cells_int, load, stiffness)
+    force = 0.0
+    slope = 0.0
+    for c in range(deflection.shape[0]):
+        force += load[c] * cells_float[F_LENGTH, c]
+        slope += stiffness[c] * cells_float[F_LENGTH, c]
+    return force, slope
+
+
+@numba.njit(cache=True)
+def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray,
+                          cells_int: np.ndarray, deflection: np.ndarray, load: np.ndarray,
+                          stiffness: np.ndarray) -> float:
+    """Solve the unilateral contact for the rigid normal approach carrying `normal_force_n`.
+
+    Finds x with sum_ij w(x - e_ij) l_ij = F_n (Eq. 1 with V^T q = x for pure torsional
+    approach, only cells with Delta > 0 loaded: Heaviside of Eq. 4-5), by Newton iteration
+    safeguarded by bisection (the total force is monotone in x).
+
+    Args:
+        params: tuple from `MeshModel.kernel_params()`.
+        normal_force_n: total normal force to carry (> 0).
+        cells_float: cell float rows from `cells_kernel`.
+        cells_int: cell int rows from `cells_kernel`.
+        deflection: work/output array (max_cells): Delta per cell at the solution.
+        load: output (max_cells): w per cell.
+        stiffness: output (max_cells): dw/dDelta per cell.
+
+    Returns:
+        The normal approach x (m) of the rigid bodies from the ideal kinematic position;
+        NaN when no cell is active.
+    """
+    low = np.inf
+    for c in range(deflection.shape[0]):
+        if cells_int[C_ACTIVE, c] == 1:
+            low = min(low, cells_float[F_SEPARATION, c])
+    if low == np.inf:
+        return np.nan
+    high = low + 1e-6
+    for _ in range(200):
+        force, _slope = _normal_force(params, high, cells_float, cells_int, deflection, load,
+                                      stiffness)
+        if force >= normal_force_n:
+            break
+        high = low + 2.0 * (high - low)
+    x = high
+    for _ in range(200):
+        force, slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
+                                     stiffness)
+        residual = force - normal_force_n
+        if residual > 0.0:
+            high = x
+        else:
+            low = x
+        if abs(residual) <= 1e-11 * normal_force_n or high - low < 1e-16:
+            break
+        x_next = x - residual / slope if slope > 0.0 else 0.5 * (low + high)
+        if not low < x_next < high:
+            x_next = 0.5 * (low + high)
+        x = x_next
+    _normal_force(params, x, cells_float, cells_int, deflection, load, stiffness)
+    return x
+
+
+@numba.njit(cache=True)
+def static_sweep_kernel(params, normal_force_n: float, angles_rad: np.ndarray,
+                        approach_m: np.ndarray, stiffness_sum: np.ndarray,
+                        loads: np.ndarray, cells_float_all: np.ndarray,
+                        cells_int_all: np.ndarray) -> None:
+    """Run `static_contact_kernel` at every angle; store approach, sum k l, loads and cells.
+
+    Args:
+        params: tuple from `MeshModel.kernel_params()`.
+        normal_force_n: total normal force.
+        angles_rad: pinion angles (n).
+        approach_m: output normal approach per angle (n).
+        stiffness_sum: output sum of tangent k l over cells per angle (n), N/m along the normal.
+        loads: output w per cell (n, max_cells).
+        cells_float_all: output, cell float rows per angle (n, N_FLOAT_FIELDS, max_cells).
+        cells_int_all: output, cell int rows per angle (n, N_INT_FIELDS, max_cells).
+    """
+    max_cells = loads.shape[1]
+    deflection = np.zeros(max_cells)
+    stiffness = np.zeros(max_cells)
+    for i in range(angles_rad.shape[0]):
+        cells_kernel(params, angles_rad[i], cells_float_all[i], cells_int_all[i])
+        approach_m[i] = static_contact_kernel(params, normal_force_n, cells_float_all[i],
+                                              cells_int_all[i], deflection, loads[i],
+                                              stiffness)
+        total = 0.0
+        for c in range(max_cells):
+            total += stiffness[c] * cells_float_all[i, F_LENGTH, c]
+        stiffness_sum[i] = total

@@ -1,0 +1,241 @@
+"""One call from a TE record to the full diagnosis: ``analyze_te``.
+
+Steps: longest gap-free run cut to whole hunting periods (``windowing``), speed from the edge
+rate, Blackman spectrum (Sec. 4.2), mesh harmonics, mean ESD in both variants (Eq. 7, ``esd``),
+sidebands with the one peak criterion (``peaks``), verdict, then the synchronous averages
+(``tsa``), condition metrics (``metrics``) and, for a fault, the wheel and tooth (``location``).
+
+With a healthy ``baseline`` (an Analysis of a healthy record of the same rig), sideband search,
+wheel attribution and location work on what the record has in excess of the baseline: the
+spectrum sqrt(max(A^2 - A0^2, 0)) line by line and the TSA minus the baseline's TSA. Errors
+fixed to the shafts (encoder eccentricity and graduation errors) then cancel. Harmonic
+amplitudes, ESD and metrics stay those of the record itself, as the paper computes them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from gear_diagnostics import esd as esd_mod
+from gear_diagnostics.errors import BaselineError
+from gear_diagnostics.harmonics import MeshHarmonics, mesh_harmonics
+from gear_diagnostics.location import FaultLocation, locate_fault
+from gear_diagnostics.metrics import ConditionMetrics, condition_metrics
+from gear_diagnostics.peaks import PEAK_MARGIN, Peaks, find_peaks
+from gear_diagnostics.rig import GearFacts
+from gear_diagnostics.sidebands import SidebandInterval, exclusive_line_power, sideband_table
+from gear_diagnostics.spectrum import (
+    DEFAULT_PAD_FACTOR,
+    TeSpectrum,
+    mean_pinion_rotation_hz,
+    te_spectrum,
+)
+from gear_diagnostics.tsa import SynchronousSignals, decompose, gear_signals, pinion_signals
+from gear_diagnostics.windowing import whole_hunting_record
+
+if TYPE_CHECKING:
+    from gear_msgs_py.messages import TeBatch
+    from gear_msgs_py.rig_config import RigConfig
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """Diagnosis of one TE record; ``to_dict()`` gives the CLI's JSON keys exactly.
+
+    Attributes (JSON): see ``to_dict``. Further attributes keep the intermediate results:
+        facts: the rig facts used.
+        first_edge_index: pinion edge index of the record's first sample.
+        record_revs: pinion revolutions analysed (whole hunting periods).
+        band_orders: ESD band in pinion orders.
+        spectrum: the Blackman spectrum of the record.
+        harmonics: mesh harmonics 1..10.
+        esd_peaks: peaks found in the ESD band (for ``mean_esd_peaks``).
+        esd_ratio: mean_esd_abs / baseline's, or None without baseline.
+        sideband_ratio: band energy off / on the mesh harmonics (of the excess spectrum).
+        wheel_power: mean power of pinion-only and gear-only lines in the band.
+        locations: fault location on each wheel (computed for both, reported for the faulty one).
+        signals: TSA of each wheel (baseline's TSA subtracted when a baseline was given).
+        raw_signals: TSA of each wheel of the record itself.
+    """
+
+    mesh_frequency_hz: float
+    pinion_rotation_hz: float
+    gear_rotation_hz: float
+    harmonic_amplitudes: tuple[float, ...]
+    dominant_harmonic: int
+    sidebands: dict[str, SidebandInterval]
+    faulty_wheel: str | None
+    faulty_tooth: int | None
+    mean_esd: float
+    mean_esd_peaks: float
+    mean_esd_abs: float
+    metrics: dict[str, ConditionMetrics]
+    verdict: str
+    facts: GearFacts
+    first_edge_index: int
+    record_revs: float
+    band_orders: tuple[float, float]
+    spectrum: TeSpectrum = field(repr=False)
+    harmonics: MeshHarmonics = field(repr=False)
+    esd_peaks: Peaks = field(repr=False)
+    esd_ratio: float | None = None
+    sideband_ratio: float = 0.0
+    wheel_power: dict[str, float] = field(default_factory=dict)
+    locations: dict[str, FaultLocation] = field(default_factory=dict)
+    signals: dict[str, SynchronousSignals] = field(default_factory=dict, repr=False)
+    raw_signals: dict[str, SynchronousSignals] = field(default_factory=dict, repr=False)
+
+    @property
+    def location(self) -> FaultLocation | None:
+        """Location on the faulty wheel, or None when healthy."""
+        return self.locations.get(self.faulty_wheel) if self.faulty_wheel else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of ``gear-diagnostics analyze`` (issue 6), keys exactly as specified.
+
+        ``metrics`` holds one object per wheel ('pinion', 'gear'), each with FM0, FM4, M6A, NA4,
+        SER, kurtosis and crest_factor of that wheel's TSA.
+        """
+        return {
+            'mesh_frequency_hz': self.mesh_frequency_hz,
+            'pinion_rotation_hz': self.pinion_rotation_hz,
+            'gear_rotation_hz': self.gear_rotation_hz,
+            'harmonic_amplitudes': [float(a) for a in self.harmonic_amplitudes],
+            'dominant_harmonic': self.dominant_harmonic,
+            'sidebands': {k: v.to_dict() for k, v in self.sidebands.items()},
+            'faulty_wheel': self.faulty_wheel,
+            'faulty_tooth': self.faulty_tooth,
+            'mean_esd': self.mean_esd,
+            'mean_esd_peaks': self.mean_esd_peaks,
+            'mean_esd_abs': self.mean_esd_abs,
+            'metrics': {wheel: m.to_dict() for wheel, m in self.metrics.items()},
+            'verdict': self.verdict,
+        }
+
+
+def _excess_amplitude(spectrum: TeSpectrum, baseline: Analysis) -> np.ndarray:
+    """sqrt(max(A^2 - A0^2, 0)) at the record's native bins, A0 read at the same orders."""
+    own = spectrum.native_amplitude
+    base_spec = baseline.spectrum
+    orders = np.arange(own.size) / spectrum.record_revs
+    base = np.interp(orders, np.arange(base_spec.native_amplitude.size) / base_spec.record_revs,
+                     base_spec.native_amplitude)
+    return np.sqrt(np.maximum(own**2 - base**2, 0.0))
+
+
+def _minus_baseline(signals: SynchronousSignals, baseline: Analysis) -> SynchronousSignals:
+    base = baseline.raw_signals[signals.wheel].average
+    return decompose(signals.average - base, signals.teeth, signals.wheel, signals.revolutions)
+
+
+def _check_baseline(facts: GearFacts, baseline: Analysis) -> None:
+    if baseline.facts != facts:
+        raise BaselineError(
+            f'baseline was analysed for another rig ({baseline.facts}) than this record ({facts})'
+        )
+
+
+def analyze_te(
+    te: TeBatch,
+    config: RigConfig,
+    baseline: Analysis | None = None,
+    history: Sequence[Analysis] | None = None,
+    band_harmonics: tuple[float, float] = esd_mod.DEFAULT_BAND_HARMONICS,
+    margin: float = PEAK_MARGIN,
+    pad_factor: int = DEFAULT_PAD_FACTOR,
+) -> Analysis:
+    """Diagnose a TE record (see module docstring).
+
+    Args:
+        te: TE stream, one sample per pinion edge; its longest gap-free run is analysed, cut to
+            whole hunting periods (at least 3).
+        config: the rig configuration (tooth counts, encoder pulses, base radius).
+        baseline: Analysis of a healthy record of the same rig, or None.
+        history: earlier Analyses of the same run, for NA4.
+        band_harmonics: ESD band in mesh harmonics, default (4, 6).
+        margin: peak criterion margin over the noise floor.
+        pad_factor: zero-padding factor of the spectrum.
+
+    Returns:
+        The Analysis.
+
+    Raises:
+        RecordError: record too short, malformed or non-finite.
+        BaselineError: the baseline belongs to another rig.
+        DiagnosticsError: band or harmonics outside the spectrum.
+    """
+    facts = GearFacts.from_config(config)
+    if baseline is not None:
+        _check_baseline(facts, baseline)
+    record = whole_hunting_record(te, facts)
+    z1, hunt = facts.pinion_teeth, facts.hunting_revs
+    f_r1 = mean_pinion_rotation_hz(record.edge_index, record.time_s, facts.pinion_pulses_per_rev)
+    spectrum = te_spectrum(record.te_rad, facts.pinion_pulses_per_rev, f_r1, pad_factor)
+    revs = spectrum.record_revs
+    harmonics = mesh_harmonics(spectrum, z1)
+    normaliser = spectrum.maximum
+    band = esd_mod.band_orders_of(z1, band_harmonics)
+    native = spectrum.native_amplitude
+    mean_esd_abs = esd_mod.mean_esd_grid(native, revs, band, hunt)
+    mean_esd = mean_esd_abs / normaliser**2 if normaliser > 0 else 0.0
+    esd_peaks = find_peaks(native, revs, band, hunt, margin)
+    mean_esd_peaks = esd_mod.mean_esd_of_peaks(esd_peaks, normaliser)
+
+    search = native if baseline is None else _excess_amplitude(spectrum, baseline)
+    sidebands = sideband_table(search, revs, z1, hunt, normaliser, f_r1, margin=margin)
+    search_peaks = esd_peaks if baseline is None else find_peaks(search, revs, band, hunt, margin)
+    sideband_ratio = esd_mod.sideband_energy_ratio(search_peaks, native, revs, z1, band)
+    esd_ratio = None
+    if baseline is not None:
+        esd_ratio = mean_esd_abs / baseline.mean_esd_abs if baseline.mean_esd_abs > 0 else np.inf
+    verdict = esd_mod.verdict(esd_ratio, sideband_ratio)
+
+    raw = {
+        'pinion': pinion_signals(record.edge_index, record.te_rad, facts),
+        'gear': gear_signals(record.edge_index, record.te_rad, facts),
+    }
+    signals = raw if baseline is None else {w: _minus_baseline(s, baseline) for w, s in raw.items()}
+    locations = {w: locate_fault(s, facts.pinion_base_radius_m) for w, s in signals.items()}
+    pinion_power, gear_power = exclusive_line_power(
+        search, revs, band, z1, facts.gear_teeth, hunt
+    )
+    faulty_wheel = None
+    if verdict == 'fault':
+        faulty_wheel = 'pinion' if pinion_power >= gear_power else 'gear'
+    earlier = list(history or ())
+    metrics = {
+        w: condition_metrics(s, [h.metrics[w].residual_energy for h in earlier])
+        for w, s in raw.items()
+    }
+    return Analysis(
+        mesh_frequency_hz=z1 * f_r1,
+        pinion_rotation_hz=f_r1,
+        gear_rotation_hz=f_r1 * facts.gear_per_pinion,
+        harmonic_amplitudes=tuple(float(a) for a in harmonics.normalised),
+        dominant_harmonic=harmonics.dominant,
+        sidebands=sidebands,
+        faulty_wheel=faulty_wheel,
+        faulty_tooth=locations[faulty_wheel].tooth if faulty_wheel else None,
+        mean_esd=float(mean_esd),
+        mean_esd_peaks=mean_esd_peaks,
+        mean_esd_abs=mean_esd_abs,
+        metrics=metrics,
+        verdict=verdict,
+        facts=facts,
+        first_edge_index=int(record.edge_index[0]),
+        record_revs=revs,
+        band_orders=band,
+        spectrum=spectrum,
+        harmonics=harmonics,
+        esd_peaks=esd_peaks,
+        esd_ratio=None if esd_ratio is None else float(esd_ratio),
+        sideband_ratio=float(sideband_ratio),
+        wheel_power={'pinion': pinion_power, 'gear': gear_power},
+        locations=locations,
+        signals=signals,
+        raw_signals=raw,
+    )

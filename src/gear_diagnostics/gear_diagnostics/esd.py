@@ -1,0 +1,120 @@
+"""Mean energy spectral density, Eq. 7 of the paper, in two variants, and the verdict.
+
+Eq. 7: Mean(ESD) = sum_i TE(f_i)^2 / N over the "peaks" f_i of a band ([4 Fm, 6 Fm] by default).
+- ``mean_esd`` (the default, fixed grid): f_i = every line of the hunting-period grid
+  (multiples of f_r1 / H) inside the band, so N is fixed by the band (97 lines for 16/24 on
+  [64, 96] orders). Energy added anywhere in the band raises it, monotonically.
+- ``mean_esd_peaks`` (literal): f_i = the peaks found by ``peaks.find_peaks``. New small sidebands
+  raise N faster than the sum and can lower the mean.
+Both are computed from normalised amplitudes (divided by the spectrum maximum, as in the paper)
+and the grid variant also from absolute amplitudes in rad (``mean_esd_abs``, rad^2), which does
+not move when the spectrum maximum does.
+
+Verdict ("fault" or "healthy"): fault when either
+- the band's sideband energy ratio (energy of the peaks off the mesh harmonics over the energy
+  of the mesh harmonics in the band) is >= SIDEBAND_RATIO_THRESHOLD (1e-4, i.e. sidebands at
+  -40 dB of the harmonics). With a healthy baseline the peaks are searched in the record's
+  excess over the baseline, so lines that encoder graduation errors or eccentricity put on the
+  fault's grid cancel; without one, such encoders raise false alarms: baseline them.
+- or, with a baseline, mean_esd_abs / baseline's >= ESD_RATIO_THRESHOLD (1.5, the paper's
+  Fig. 14 criterion). The mesh harmonics dominate the band's energy, so this ratio moves only
+  for defects whose sidebands rival the harmonics; the sideband ratio is the sensitive test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gear_diagnostics.errors import DiagnosticsError
+from gear_diagnostics.peaks import Peaks
+from gear_diagnostics.spectrum import hunting_grid_orders
+
+ESD_RATIO_THRESHOLD = 1.5
+SIDEBAND_RATIO_THRESHOLD = 1e-4
+DEFAULT_BAND_HARMONICS = (4.0, 6.0)
+
+
+def grid_line_amplitudes(
+    native_amplitude: np.ndarray, record_revs: float, band_orders: tuple[float, float],
+    hunting_revs: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Orders and amplitudes of the hunting-grid lines inside a band.
+
+    Raises:
+        DiagnosticsError: the band exceeds the spectrum, or R is not a multiple of H.
+    """
+    spacing = record_revs / hunting_revs
+    if abs(spacing - round(spacing)) > 1e-6:
+        raise DiagnosticsError(
+            f'record of {record_revs:g} pinion revolutions is not a whole number of hunting '
+            f'periods ({hunting_revs} revolutions): grid lines would fall between bins'
+        )
+    orders = hunting_grid_orders(*band_orders, hunting_revs)
+    bins = np.rint(orders * record_revs).astype(np.int64)
+    if orders.size == 0 or bins[-1] >= len(native_amplitude):
+        raise DiagnosticsError(f'ESD band {band_orders} orders is empty or beyond the spectrum')
+    return orders, np.asarray(native_amplitude)[bins]
+
+
+def mean_esd_grid(
+    native_amplitude: np.ndarray, record_revs: float, band_orders: tuple[float, float],
+    hunting_revs: int,
+) -> float:
+    """Eq. 7 over the fixed hunting-grid lines of the band (N = number of grid lines)."""
+    _, amplitude = grid_line_amplitudes(native_amplitude, record_revs, band_orders, hunting_revs)
+    return float(np.mean(amplitude**2))
+
+
+def mean_esd_of_peaks(peaks: Peaks, normaliser: float = 1.0) -> float:
+    """Eq. 7 over detected peaks (N = number of peaks); 0 when the band has none."""
+    if not len(peaks) or not normaliser > 0:
+        return 0.0
+    return float(np.mean((peaks.amplitude / normaliser) ** 2))
+
+
+def sideband_energy_ratio(
+    peaks: Peaks, native_amplitude: np.ndarray, record_revs: float, pinion_teeth: int,
+    band_orders: tuple[float, float],
+) -> float:
+    """Energy of the band's peaks off the mesh harmonics over the energy of the harmonics.
+
+    Args:
+        peaks: peaks found in the band (of the record's spectrum, or of its excess over a
+            baseline).
+        native_amplitude: the record's own spectrum at the native bins (harmonics read here).
+        record_revs: R.
+        pinion_teeth: Z1.
+        band_orders: the band, pinion orders.
+    """
+    on_mesh = np.isclose(peaks.order / pinion_teeth, np.rint(peaks.order / pinion_teeth))
+    side = float(np.sum(peaks.amplitude[~on_mesh] ** 2))
+    first = int(np.ceil(band_orders[0] / pinion_teeth - 1e-9))
+    last = int(np.floor(band_orders[1] / pinion_teeth + 1e-9))
+    bins = np.rint(np.arange(first, last + 1) * pinion_teeth * record_revs).astype(np.int64)
+    mesh = float(np.sum(np.asarray(native_amplitude)[bins] ** 2))
+    if mesh == 0.0:
+        return float('inf') if side > 0 else 0.0
+    return side / mesh
+
+
+def verdict(esd_ratio: float | None, sideband_ratio: float) -> str:
+    """'fault' or 'healthy' by the thresholds of the module docstring."""
+    if sideband_ratio >= SIDEBAND_RATIO_THRESHOLD:
+        return 'fault'
+    if esd_ratio is not None and esd_ratio >= ESD_RATIO_THRESHOLD:
+        return 'fault'
+    return 'healthy'
+
+
+def band_orders_of(pinion_teeth: int, band_harmonics: tuple[float, float]) -> tuple[float, float]:
+    """Convert a band in mesh harmonics, e.g. (4, 6), to pinion orders.
+
+    Raises:
+        DiagnosticsError: the band is empty or negative.
+    """
+    low, high = band_harmonics
+    if not 0 < low < high:
+        raise DiagnosticsError(
+            f'ESD band must satisfy 0 < low < high harmonics, got {band_harmonics}'
+        )
+    return low * pinion_teeth, high * pinion_teeth

@@ -1,0 +1,114 @@
+"""The one peak criterion of gear_diagnostics, used by the sideband count and by Eq. 7's peaks.
+
+A peak is a native bin of the Blackman spectrum that is
+  1. a local maximum: larger than its lower neighbour and not smaller than its upper one, and
+  2. above ``margin`` x the noise floor,
+where the noise floor is estimated from the spectrum itself: the median amplitude of the band's
+bins lying at least 3 native bins away from every hunting-period grid line. Synchronous lines
+(and their +-2-bin Blackman skirts) occupy only grid lines and their neighbours, so those bins
+hold non-synchronous content only: noise, transients, speed-unrelated components. When the
+record is too short to leave such bins (fewer than 6 hunting periods) the median of all band
+bins is used. The floor never drops below ``NUMERICAL_FLOOR`` x the spectrum maximum, so
+rounding noise on a noise-free synthetic record is not counted.
+
+The default margin of 4 (12 dB) puts the false-peak rate of Rayleigh-distributed noise bins at
+exp(-(4 x 1.1774)^2 / 2) = 1.5e-5 per bin, i.e. about 0.01 false peaks over [4 Fm, 6 Fm].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gear_diagnostics.errors import DiagnosticsError
+
+PEAK_MARGIN = 4.0
+NUMERICAL_FLOOR = 1e-10
+SKIRT_BINS = 3  # the periodic Blackman line shape spans +-2 bins; 3 bins away it is exactly zero
+
+
+@dataclass(frozen=True, eq=False)
+class Peaks:
+    """Peaks found in one band.
+
+    Attributes:
+        order: pinion order of each peak (native bin / R).
+        amplitude: amplitude of each peak, same unit as the searched amplitude array.
+        noise_floor: the estimated floor; threshold = margin x noise_floor.
+        threshold: the amplitude a local maximum had to exceed.
+    """
+
+    order: np.ndarray
+    amplitude: np.ndarray
+    noise_floor: float
+    threshold: float
+
+    def __len__(self) -> int:
+        return len(self.order)
+
+    def between(self, low_order: float, high_order: float) -> Peaks:
+        """The peaks strictly between two orders (half a native bin of tolerance)."""
+        eps = 1e-9
+        keep = (self.order > low_order + eps) & (self.order < high_order - eps)
+        return Peaks(self.order[keep], self.amplitude[keep], self.noise_floor, self.threshold)
+
+
+def noise_floor(
+    native_amplitude: np.ndarray,
+    record_revs: float,
+    band_bins: tuple[int, int],
+    hunting_revs: int,
+) -> float:
+    """Median amplitude of the band's bins that lie off the hunting-grid skirts (see module)."""
+    low, high = band_bins
+    bins = np.arange(low, high + 1)
+    spacing = record_revs / hunting_revs  # native bins between grid lines
+    distance = np.abs(bins - spacing * np.rint(bins / spacing))
+    quiet = bins[distance >= SKIRT_BINS - 1e-9]
+    chosen = quiet if quiet.size else bins
+    floor = float(np.median(native_amplitude[chosen]))
+    top = float(native_amplitude[1:].max()) if native_amplitude.size > 1 else 0.0
+    return max(floor, NUMERICAL_FLOOR * top)
+
+
+def find_peaks(
+    native_amplitude: np.ndarray,
+    record_revs: float,
+    band_orders: tuple[float, float],
+    hunting_revs: int,
+    margin: float = PEAK_MARGIN,
+) -> Peaks:
+    """Apply the peak criterion (module docstring) to the native bins of one band.
+
+    Args:
+        native_amplitude: spectrum amplitude at the native bins k / R orders.
+        record_revs: R, pinion revolutions in the record.
+        band_orders: (low, high) band edges in pinion orders, inclusive.
+        hunting_revs: H, pinion revolutions per hunting period.
+        margin: threshold over the noise floor (linear amplitude ratio).
+
+    Returns:
+        The peaks, sorted by order.
+
+    Raises:
+        DiagnosticsError: the band lies outside the spectrum or is empty, or margin <= 0.
+    """
+    if not margin > 0:
+        raise DiagnosticsError(f'peak margin must be > 0, got {margin}')
+    a = np.asarray(native_amplitude, dtype=float)
+    low = int(np.ceil(band_orders[0] * record_revs - 1e-6))
+    high = int(np.floor(band_orders[1] * record_revs + 1e-6))
+    if low < 1 or high > a.size - 2 or high < low:
+        top = (a.size - 2) / record_revs
+        raise DiagnosticsError(
+            f'band {band_orders} orders is empty or outside the spectrum (1 / R .. {top:.3f} '
+            'orders): lower the band or raise the sampling (pulses per revolution)'
+        )
+    floor = noise_floor(a, record_revs, (low, high), hunting_revs)
+    threshold = margin * floor
+    centre = a[low : high + 1]
+    rises = centre > a[low - 1 : high]
+    is_peak = rises & (centre >= a[low + 1 : high + 2]) & (centre > threshold)
+    bins = np.flatnonzero(is_peak) + low
+    return Peaks(bins / record_revs, a[bins], floor, threshold)

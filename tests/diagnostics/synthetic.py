@@ -1,0 +1,69 @@
+"""Synthetic TE records whose spectra are known in closed form (no simulator involved)."""
+
+from __future__ import annotations
+
+import numpy as np
+from gear_msgs_py.messages import TeBatch
+from gear_msgs_py.rig_config import RigConfig
+
+CONFIG = RigConfig.fzg_default()
+Z1, Z2 = 16, 24
+N1 = 2500
+F_R1 = 30.0
+HUNT = 3
+# Mesh harmonic amplitudes, rad: a quasi-static-like TE with H5 standing out (paper Sec. 4.2).
+MESH_AMPLITUDES = np.array([3.0, 1.2, 0.6, 0.35, 1.1, 0.3, 0.15, 0.1, 0.06, 0.04]) * 1e-4
+MESH_PHASES = np.linspace(0.3, 2.9, 10)
+
+
+def edges(revs: int, first_index: int = 0) -> np.ndarray:
+    """Pinion edge indices of ``revs`` pinion revolutions from ``first_index``."""
+    return np.arange(first_index, first_index + revs * N1, dtype=np.int64)
+
+
+def mesh_te(edge_index: np.ndarray, amplitudes=MESH_AMPLITUDES, phases=MESH_PHASES) -> np.ndarray:
+    """Sum of mesh harmonics A_k cos(k Z1 theta + phi_k), theta the pinion angle."""
+    theta = edge_index * (2 * np.pi / N1)
+    k = np.arange(1, len(amplitudes) + 1)
+    return np.cos(np.outer(theta, k * Z1) + phases) @ amplitudes
+
+
+def pinion_pulse_samples(tooth: int, start: float = 0.35, width: float = 0.3) -> tuple[int, int]:
+    """First sample (mod N1) and length of a pulse on pinion tooth ``tooth`` (pitch fractions)."""
+    pitch = N1 / Z1
+    return round((tooth + start) * pitch), round(width * pitch)
+
+
+def pinion_tooth_defect(edge_index, tooth, depth, start=0.35, width=0.3) -> np.ndarray:
+    """TE step of ``depth`` rad during part of one pinion tooth's mesh, once per pinion rev."""
+    n0, length = pinion_pulse_samples(tooth, start, width)
+    position = np.mod(edge_index, N1)
+    return np.where((position >= n0) & (position < n0 + length), depth, 0.0)
+
+
+def gear_tooth_defect(edge_index, tooth, depth, start=0.35, width=0.3) -> np.ndarray:
+    """TE step during part of one gear tooth's mesh, once per gear revolution."""
+    per_gear_rev = N1 * Z2 // Z1  # pinion edges per gear revolution
+    pitch = per_gear_rev / Z2
+    n0, length = round((tooth + start) * pitch), round(width * pitch)
+    position = np.mod(edge_index, per_gear_rev)
+    return np.where((position >= n0) & (position < n0 + length), depth, 0.0)
+
+
+def pulse_line(order_bins: np.ndarray, n0: int, length: int, period: int, depth: float):
+    """One-sided complex line amplitude (2/P) sum_n x_n e^{-2 pi i m n / P} of a sampled pulse.
+
+    Closed-form geometric series over the pulse's ``length`` samples starting at ``n0`` of a
+    ``period``-sample revolution; ``order_bins`` = m, the harmonic number of that revolution.
+    """
+    m = np.asarray(order_bins, dtype=float)
+    z = np.exp(-2j * np.pi * m / period)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        series = np.where(np.isclose(z, 1.0), length, (1 - z**length) / (1 - z))
+    return (2 * depth / period) * z**n0 * series
+
+
+def batch(te_rad: np.ndarray, edge_index: np.ndarray, f_r1: float = F_R1) -> TeBatch:
+    """TeBatch at constant speed f_r1 (time from the first edge)."""
+    time_s = (edge_index - edge_index[0]) / (N1 * f_r1)
+    return TeBatch(edge_index=edge_index, time_s=time_s, te_rad=te_rad)

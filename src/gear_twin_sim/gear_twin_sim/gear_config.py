@@ -43,7 +43,7 @@ class GearPairSpec:
 class Material:
     """Linear elastic material of one member."""
 
-    young_modulus_pa: float = 2.10e11
+    young_modulus_pa: float = 2.06e11
     poisson_ratio: float = 0.3
 
 
@@ -199,7 +199,7 @@ def _parse_pair(table: dict[str, Any], origin: str) -> GearPairSpec:
 
 
 def _parse_material(table: dict[str, Any], origin: str) -> Material:
-    young = _positive(_number(table, 'young_modulus_pa', origin, 2.10e11), 'young_modulus_pa',
+    young = _positive(_number(table, 'young_modulus_pa', origin, 2.06e11), 'young_modulus_pa',
                       origin)
     poisson = _number(table, 'poisson_ratio', origin, 0.3)
     if not 0.0 <= poisson < 0.5:

@@ -1,9 +1,129 @@
-"""Sub-commands of gear-twin-sim (placeholder until its issue lands)."""
+"""Mesh sub-commands of gear-twin-sim: `geometry` (pair geometry) and `static` (loaded TE)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from gear_twin_sim.gear_config import GearConfig, load_gear_config, load_pits
+
+POSITIONS_PER_MESH_PERIOD = 128
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's sub-commands to `subparsers`."""
+    """Add `geometry` and `static` to `subparsers`."""
+    geometry = subparsers.add_parser(
+        'geometry', help='involute geometry of the gear pair (diameters, contact ratios)')
+    geometry.add_argument('--config', help='gear TOML file (default: packaged FZG C gear)')
+    geometry.add_argument('--json', action='store_true', help='print one JSON object')
+    geometry.set_defaults(func=run_geometry)
+
+    static = subparsers.add_parser(
+        'static', help='quasi-static loaded transmission error and mesh stiffness')
+    static.add_argument('--load-stage', type=int, required=True,
+                        help='FZG load stage 4..10 (sets the pinion torque)')
+    static.add_argument('--torque-Nm', dest='torque_nm', type=float,
+                        help='pinion torque in N m (overrides the load stage torque)')
+    static.add_argument('--pit', default=None,
+                        help="'none', 'paper' (Fig. 9 pit) or a TOML file with [[pits]] "
+                             '(default: the pits of the config file)')
+    static.add_argument('--config', help='gear TOML file (default: packaged FZG C gear)')
+    static.add_argument('--positions', type=int, default=None,
+                        help=f'positions per mesh period (default {POSITIONS_PER_MESH_PERIOD})')
+    static.add_argument('--cells-per-line', type=int, default=None,
+                        help='cells across the face per contact line (default: config)')
+    static.add_argument('--plot', metavar='FILE.png',
+                        help='draw TE, stiffness and the contact pattern to FILE.png')
+    static.add_argument('--json', action='store_true', help='print one JSON object')
+    static.set_defaults(func=run_static)
+
+
+def _config(args: argparse.Namespace) -> GearConfig:
+    config = load_gear_config(args.config)
+    pit = getattr(args, 'pit', None)
+    if pit is not None:
+        teeth = (config.pair.pinion_teeth, config.pair.gear_teeth)
+        config = config.with_pits(load_pits(pit, teeth))
+    cells = getattr(args, 'cells_per_line', None)
+    if cells is not None:
+        if not 2 <= cells <= 400:
+            raise ValueError(f'--cells-per-line must be in 2..400, got {cells}')
+        config = replace(config, mesh=replace(config.mesh, cells_per_line=cells))
+    return config
+
+
+def _emit(values: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(values))
+        return
+    for key, value in values.items():
+        print(f'{key}: {value}')
+
+
+def run_geometry(args: argparse.Namespace) -> int:
+    """Print the pair geometry (diameters in mm, angles in degrees)."""
+    from gear_twin_sim.mesh.geometry import mesh_geometry
+
+    g = mesh_geometry(_config(args).pair)
+    _emit({
+        'tip_diameter_mm': [2e3 * r for r in g.tip_radius_m],
+        'root_diameter_mm': [2e3 * r for r in g.root_radius_m],
+        'base_radius_mm': [1e3 * r for r in g.base_radius_m],
+        'reference_diameter_mm': [2e3 * r for r in g.reference_radius_m],
+        'working_pressure_angle_deg': math.degrees(g.working_pressure_angle_rad),
+        'base_helix_angle_deg': math.degrees(g.base_helix_angle_rad),
+        'tip_shortening_mm': 1e3 * g.tip_shortening_m,
+        'transverse_contact_ratio': g.transverse_contact_ratio,
+        'overlap_ratio': g.overlap_ratio,
+        'base_pitch_mm': 1e3 * g.base_pitch_m,
+        'line_of_action_mm': 1e3 * g.line_of_action_m,
+        'path_of_contact_mm': 1e3 * g.path_of_contact_m,
+        'active_path_from_T1_mm': [1e3 * s for s in g.active_path_m],
+    }, args.json)
+    return 0
+
+
+def _has_faults(config: GearConfig) -> bool:
+    pitch = any(m.cumulative_pitch_deviation_m for m in config.modifications)
+    return bool(config.pits) or pitch
+
+
+def run_static(args: argparse.Namespace) -> int:
+    """Solve the quasi-static loaded TE over a mesh period (hunting period with faults)."""
+    from gear_twin_sim.mesh.model import MeshModel
+    from gear_twin_sim.mesh.static import load_stage_torque_nm, mesh_period_angles, quasi_static_te
+
+    torque = load_stage_torque_nm(args.load_stage) if args.torque_nm is None else args.torque_nm
+    per_period = POSITIONS_PER_MESH_PERIOD if args.positions is None else args.positions
+    if per_period < 2:
+        raise ValueError(f'--positions must be at least 2, got {per_period}')
+    config = _config(args)
+    model = MeshModel.from_config(config)
+    periods = math.lcm(*model.geometry.teeth) if _has_faults(config) else 1
+    angles = mesh_period_angles(model, per_period * periods, periods)
+    result = quasi_static_te(model, torque, angles)
+    stiffness = result.mesh_stiffness_n_per_m
+    _emit({
+        'load_stage': args.load_stage,
+        'pinion_torque_Nm': torque,
+        'mean_mesh_stiffness_N_per_m': float(np.mean(stiffness)),
+        'min_mesh_stiffness_N_per_m': float(np.min(stiffness)),
+        'max_mesh_stiffness_N_per_m': float(np.max(stiffness)),
+        'te_mean_um': float(np.mean(result.te_um)),
+        'te_peak_to_peak_um': float(np.ptp(result.te_um)),
+        'positions': int(angles.size),
+        'mesh_periods': periods,
+        'mean_contact_ratio': result.mean_contact_ratio,
+        'foundation': config.mesh.foundation,
+        'cells_per_line': config.mesh.cells_per_line,
+        'pits': len(config.pits),
+    }, args.json)
+    if args.plot:
+        from gear_twin_sim.mesh_plots import plot_static
+
+        plot_static(result, model, args.plot)
+    return 0

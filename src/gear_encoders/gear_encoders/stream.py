@@ -1,0 +1,237 @@
+"""Streaming TE reconstruction: edge batches in, TE samples and fault events out.
+
+`StreamingReconstructor` is what a node calls: one `push_pinion` / `push_gear` per received
+EdgeBatch, each returning the TE samples that became computable and the events found. The result
+is bit-identical to `reconstruct` on the whole record for any chunking and any interleaving of the
+two streams, because
+- each stream is cleaned by a causal state machine whose state is carried (edge_checks);
+- each TE sample is a function of its own pinion edge and the gear edges around it only
+  (angular_method), computed once those gear edges are confirmed;
+- the offset is fixed once, at the first valid sample of the stream, and never re-estimated
+  (so the first sample's TE is 0 and later samples keep their dynamics; the first sample's
+  quantisation error, at most w1 Tc, stays in the offset).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from gear_msgs_py.messages import TeBatch
+
+from gear_encoders.angular_method import (
+    CUBIC,
+    INTERPOLATIONS,
+    LineRatio,
+    bracket,
+    cubic_fraction,
+    linear_fraction,
+    te_rad,
+    te_units,
+)
+from gear_encoders.edge_checks import FLAG_SUSPECT, EdgeCleaner, EdgeEvent
+from gear_encoders.errors import EncoderDataError
+
+if TYPE_CHECKING:
+    from gear_msgs_py.messages import EdgeBatch
+    from gear_msgs_py.rig_config import Encoder, RigConfig
+
+
+@dataclass(frozen=True)
+class StreamUpdate:
+    """What one push produced.
+
+    Attributes:
+        te: new TE samples (edge_index = pinion line i of Eq. 6, from the first pinion edge).
+        events: faults found in the pushed batch.
+        excluded_edge_index: pinion line numbers whose sample was withheld (affected by a fault or
+            before the first gear edges).
+    """
+
+    te: TeBatch
+    events: list[EdgeEvent] = field(default_factory=list)
+    excluded_edge_index: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+
+
+def encoder_on(config: RigConfig, shaft: str) -> Encoder:
+    """The encoder of a rig configuration that sits on one shaft.
+
+    Args:
+        config: rig configuration.
+        shaft: 'pinion' or 'gear'.
+
+    Returns:
+        The encoder.
+
+    Raises:
+        EncoderDataError: there is not exactly one encoder on that shaft.
+    """
+    found = [enc for enc in config.encoders if enc.shaft == shaft]
+    if len(found) != 1:
+        raise EncoderDataError(
+            f'the rig configuration needs exactly one encoder on the {shaft} shaft, '
+            f'found {len(found)}.'
+        )
+    return found[0]
+
+
+def _empty_te() -> TeBatch:
+    """A TeBatch with no samples."""
+    return TeBatch(edge_index=np.empty(0, np.int64), time_s=np.empty(0, np.float64),
+                   te_rad=np.empty(0, np.float64))
+
+
+class StreamingReconstructor:
+    """Incremental angular-method TE (Eq. 6) from the pinion and gear edge streams."""
+
+    def __init__(self, config: RigConfig, interpolation: str = 'linear') -> None:
+        """Prepare both stream cleaners and the Eq. 6 constants.
+
+        Args:
+            config: rig configuration (tooth numbers, encoders, timer).
+            interpolation: 'linear' (the paper) or 'cubic' (4-point, beyond the paper) for the
+                gear angle at pinion edge times.
+
+        Raises:
+            EncoderDataError: unknown interpolation, or the configuration lacks an encoder.
+        """
+        if interpolation not in INTERPOLATIONS:
+            raise EncoderDataError(
+                f'interpolation must be one of {INTERPOLATIONS}, got {interpolation!r}.'
+            )
+        self.config = config
+        self.interpolation = interpolation
+        self.pinion_encoder = encoder_on(config, 'pinion')
+        self.gear_encoder = encoder_on(config, 'gear')
+        pair = config.gear_pair
+        self.ratio = LineRatio.of(pair.pinion_teeth, pair.gear_teeth,
+                                  self.pinion_encoder.pulses_per_rev,
+                                  self.gear_encoder.pulses_per_rev)
+        bits = int(config.timer.counter_bits)
+        self._bits = bits
+        self._frequency_hz = float(config.timer.frequency_hz)
+        self._pinion = EdgeCleaner(self.pinion_encoder.name, bits)
+        self._gear = EdgeCleaner(self.gear_encoder.name, bits)
+        self._behind, self._ahead = (1, 2) if interpolation == CUBIC else (0, 1)
+        self._fraction = cubic_fraction if interpolation == CUBIC else linear_fraction
+        self._gear_shift: int | None = None
+        self._g_ticks = np.empty(0, np.int64)
+        self._g_lines = np.empty(0, np.int64)
+        self._g_flags = np.empty(0, np.uint8)
+        self._p_ticks = np.empty(0, np.int64)
+        self._p_lines = np.empty(0, np.int64)
+        self._p_flags = np.empty(0, np.uint8)
+        self._last_j: int | None = None
+        self._reference: tuple[int, float] | None = None
+
+    def push_pinion(self, batch: EdgeBatch) -> StreamUpdate:
+        """Take the next pinion EdgeBatch.
+
+        Args:
+            batch: pinion edges, in stream order.
+
+        Returns:
+            New TE samples and the events of this batch.
+
+        Raises:
+            EncoderDataError: wrong encoder, counter width or stream order.
+        """
+        edges = self._pinion.push(*self._checked(batch, self.pinion_encoder))
+        self._p_ticks = np.concatenate((self._p_ticks, edges.ticks))
+        self._p_lines = np.concatenate((self._p_lines, edges.lines))
+        self._p_flags = np.concatenate((self._p_flags, edges.flags))
+        return self._advance(edges.events)
+
+    def push_gear(self, batch: EdgeBatch) -> StreamUpdate:
+        """Take the next gear EdgeBatch.
+
+        Args:
+            batch: gear edges, in stream order.
+
+        Returns:
+            New TE samples and the events of this batch.
+
+        Raises:
+            EncoderDataError: wrong encoder, counter width or stream order.
+        """
+        edges = self._gear.push(*self._checked(batch, self.gear_encoder))
+        shift = 0 if self._gear_shift is None else self._gear_shift
+        self._g_ticks = np.concatenate((self._g_ticks, edges.ticks + shift))
+        self._g_lines = np.concatenate((self._g_lines, edges.lines))
+        self._g_flags = np.concatenate((self._g_flags, edges.flags))
+        return self._advance(edges.events)
+
+    def _checked(self, batch: EdgeBatch, encoder: Encoder) -> tuple[int, np.ndarray]:
+        """Check that a batch belongs to the expected encoder and counter."""
+        if batch.encoder != encoder.name:
+            raise EncoderDataError(
+                f'expected a batch of encoder {encoder.name!r} ({encoder.shaft} shaft), '
+                f'got encoder {batch.encoder!r}.'
+            )
+        if int(batch.counter_bits) != self._bits:
+            raise EncoderDataError(
+                f'encoder {batch.encoder!r}: batch counter_bits {batch.counter_bits} differs from '
+                f'the configured timer counter_bits {self._bits}.'
+            )
+        return int(batch.first_index), np.asarray(batch.edge_ticks)
+
+    def _align_gear(self) -> bool:
+        """Put the gear counts on the pinion time base once both first counts are known."""
+        if self._gear_shift is not None:
+            return True
+        if self._pinion.first_raw is None or self._gear.first_raw is None:
+            return False
+        mask = (1 << self._bits) - 1
+        half = 1 << (self._bits - 1)
+        delta = ((self._gear.first_raw - self._pinion.first_raw + half) & mask) - half
+        self._gear_shift = self._pinion.first_raw + delta - self._gear.first_raw
+        self._g_ticks = self._g_ticks + self._gear_shift
+        return True
+
+    def _advance(self, events: list[EdgeEvent]) -> StreamUpdate:
+        """Compute every pinion sample whose gear neighbourhood is now confirmed."""
+        if not self._align_gear() or self._p_ticks.size == 0:
+            return StreamUpdate(_empty_te(), events)
+        j = bracket(self._p_ticks, self._g_ticks)
+        # j never decreases along the pinion edges, so the computable samples are a prefix.
+        ready = int(np.count_nonzero(j + self._ahead < self._g_ticks.size))
+        if ready == 0:
+            return StreamUpdate(_empty_te(), events)
+        j_ready = j[:ready]
+        p_ticks, p_lines, p_flags = (self._p_ticks[:ready], self._p_lines[:ready],
+                                     self._p_flags[:ready])
+        alive = j_ready >= self._behind
+        frac = np.zeros(ready)
+        valid = np.zeros(ready, dtype=bool)
+        if np.any(alive):
+            frac[alive], valid[alive] = self._fraction(
+                p_ticks[alive], self._g_ticks, self._g_lines, self._g_flags, j_ready[alive]
+            )
+        valid &= (p_flags & FLAG_SUSPECT) == 0
+        units = te_units(p_lines, self._g_lines[np.maximum(j_ready, 0)], self.ratio)
+        if self._reference is None and np.any(valid):
+            first = int(np.argmax(valid))
+            self._reference = (int(units[first]), float(frac[first]))
+        if self._reference is None:
+            te = _empty_te()
+        else:
+            te = TeBatch(
+                edge_index=p_lines[valid],
+                time_s=(p_ticks[valid] - self._pinion.first_raw) / self._frequency_hz,
+                te_rad=te_rad(units[valid], frac[valid], *self._reference, self.ratio),
+            )
+        excluded = p_lines[~valid]
+        self._p_ticks, self._p_lines, self._p_flags = (self._p_ticks[ready:],
+                                                       self._p_lines[ready:],
+                                                       self._p_flags[ready:])
+        self._trim_gear(int(j_ready[-1]))
+        return StreamUpdate(te, events, excluded)
+
+    def _trim_gear(self, j_last: int) -> None:
+        """Forget gear edges that no future pinion sample can need."""
+        keep_from = max(0, j_last - self._behind)
+        if keep_from:
+            self._g_ticks = self._g_ticks[keep_from:]
+            self._g_lines = self._g_lines[keep_from:]
+            self._g_flags = self._g_flags[keep_from:]

@@ -17,6 +17,7 @@ $(STAMP): requirements.txt $(foreach p,$(PKGS),$(p)/setup.py)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PKGS),-e $(p))
+	$(BIN)/python tools/ament_register.py $(VENV)
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -258,7 +258,7 @@ class RigConfig:
             scenario = dict(_section(data, 'scenario'))
             scenario['pits'] = tuple(scenario.get('pits', ()))
             encoders = data['encoders']
-            if not isinstance(encoders, list):
+            if not isinstance(encoders, list | tuple):
                 raise ConfigError('rig config encoders must be a list')
             return cls(
                 gear_pair=GearPair(**pair),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from gear_msgs_py.messages import TeBatch
 from gear_msgs_py.rig_config import RigConfig
 
@@ -67,3 +68,34 @@ def batch(te_rad: np.ndarray, edge_index: np.ndarray, f_r1: float = F_R1) -> TeB
     """TeBatch at constant speed f_r1 (time from the first edge)."""
     time_s = (edge_index - edge_index[0]) / (N1 * f_r1)
     return TeBatch(edge_index=edge_index, time_s=time_s, te_rad=te_rad)
+
+
+def encoder_eccentricity(edge_index, pinion_rad=3e-4, gear_rad=3e-4, phases=(0.7, 2.1)):
+    """TE of disk eccentricity on both encoders: e/R once per revolution of each shaft (Eq. 6).
+
+    The gear's angle error enters Eq. 6 multiplied by Z2 / Z1.
+    """
+    theta = edge_index * (2 * np.pi / N1)
+    psi = theta * Z1 / Z2
+    return pinion_rad * np.sin(theta + phases[0]) - (Z2 / Z1) * gear_rad * np.sin(psi + phases[1])
+
+
+def graduation_errors(edge_index, sigma_rad=1e-5, seed=7):
+    """TE of random line-position errors fixed to each disk (N1 pinion, 2500 gear lines).
+
+    The pinion error of line i mod N1 enters directly; the gear's, linearly interpolated at the
+    pinion edge's gear angle as Eq. 6 does, enters times Z2 / Z1.
+    """
+    rng = np.random.default_rng(seed)
+    pinion_lines = rng.normal(0.0, sigma_rad, N1)
+    gear_lines = rng.normal(0.0, sigma_rad, 2500)
+    gear_position = np.mod(edge_index * (Z1 / Z2) * 2500 / N1, 2500)  # in gear line pitches
+    lower = np.floor(gear_position).astype(np.int64)
+    frac = gear_position - lower
+    gear_error = (1 - frac) * gear_lines[lower % 2500] + frac * gear_lines[(lower + 1) % 2500]
+    return pinion_lines[np.mod(edge_index, N1)] - (Z2 / Z1) * gear_error
+
+
+def white_noise(size, rms_signal, snr_db, seed=0):
+    """Gaussian noise whose rms is rms_signal / 10^(snr_db / 20)."""
+    return np.random.default_rng(seed).normal(0.0, rms_signal / 10 ** (snr_db / 20), size)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from gear_msgs_py.messages import EdgeBatch
 from gear_msgs_py.rig_config import RigConfig
 from gear_twin_sim.encoder_imperfections import EncoderImperfections

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from gear_msgs_py.messages import EdgeBatch
-from gear_msgs_py.rig_config import Timer
 from te_analytic import CONFIG, RB1, Harmonics, analytic_run, tick_bound_rad
 
 from gear_encoders.errors import EncoderDataError
 from gear_encoders.reconstruct import reconstruct
+from gear_msgs_py.messages import EdgeBatch
+from gear_msgs_py.rig_config import Timer
 
 
 def _error_rad(run, result) -> np.ndarray:
@@ -81,7 +81,8 @@ def test_reconstruction_runs_across_a_32_bit_counter_wrap_without_a_jump() -> No
     n1 = 2500
     w1 = 2 * np.pi * pinion_hz
     t_p = (np.arange(1, int(55.0 * pinion_hz * n1)) * 2 * np.pi / n1 - 0.2) / w1
-    t_g = (np.arange(1, int(55.0 * pinion_hz * n1 * 16 / 24)) * 2 * np.pi / n1 - 0.1) / (w1 * 16 / 24)
+    w2 = w1 * 16 / 24
+    t_g = (np.arange(1, int(55.0 * pinion_hz * n1 * 16 / 24)) * 2 * np.pi / n1 - 0.1) / w2
     t_p, t_g = t_p[t_p > 0], t_g[t_g > 0]
     ticks_p = (np.floor(t_p * 80e6).astype(np.int64) & 0xFFFFFFFF).astype(np.uint32)
     ticks_g = (np.floor(t_g * 80e6).astype(np.int64) & 0xFFFFFFFF).astype(np.uint32)

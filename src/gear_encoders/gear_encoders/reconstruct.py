@@ -11,15 +11,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from gear_msgs_py.messages import TeBatch
 
 from gear_encoders.stream import StreamingReconstructor
+from gear_msgs_py.messages import TeBatch
 
 if TYPE_CHECKING:
+    from gear_encoders.edge_checks import EdgeEvent
     from gear_msgs_py.messages import EdgeBatch
     from gear_msgs_py.rig_config import RigConfig
-
-    from gear_encoders.edge_checks import EdgeEvent
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from gear_msgs_py.messages import TeBatch
 
 from gear_encoders.angular_method import (
     CUBIC,
@@ -32,6 +31,7 @@ from gear_encoders.angular_method import (
 )
 from gear_encoders.edge_checks import FLAG_SUSPECT, EdgeCleaner, EdgeEvent
 from gear_encoders.errors import EncoderDataError
+from gear_msgs_py.messages import TeBatch
 
 if TYPE_CHECKING:
     from gear_msgs_py.messages import EdgeBatch

@@ -14,8 +14,8 @@ import zlib
 from typing import TYPE_CHECKING
 
 import numpy as np
-from gear_msgs_py.messages import EdgeBatch
 
+from gear_msgs_py.messages import EdgeBatch
 from gear_twin_sim.encoder_imperfections import (
     EncoderImperfections,
     counter_normal,

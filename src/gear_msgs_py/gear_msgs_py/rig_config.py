@@ -193,6 +193,11 @@ class RigConfig:
         if sorted(names) != sorted(WHEELS):
             raise ConfigError(f'encoders must be one pinion and one gear encoder, got {names}')
 
+    @property
+    def hardware_id(self) -> str:
+        """The gear pair as a DiagnosticStatus hardware_id, e.g. 'gear_pair_16x24'."""
+        return f'gear_pair_{self.gear_pair.pinion_teeth}x{self.gear_pair.gear_teeth}'
+
     def encoder(self, name: str) -> Encoder:
         """Return the encoder called ``name`` ('pinion' or 'gear')."""
         for enc in self.encoders:

@@ -1,0 +1,173 @@
+"""`te_node`: reconstructs TE from the two encoder edge streams (angular method, Eq. 6).
+
+A thin shell around ``gear_encoders.stream.StreamingReconstructor``: it subscribes (raw CDR) to
+the latched rig config and both edge topics, hands each batch to the core and publishes the TE
+samples the core returns. Every problem goes to ``/diagnostics`` (status ``gear_twin/te_node``):
+bad messages, edges before any config, missing/spurious edges, gaps and counter problems found by
+the core, a changed config (the reconstruction restarts), and joining a stream mid-way (after a
+restart of this node: it resynchronises and says so). It never publishes TE computed from bad
+data, and never stops on bad input.
+
+Parameters:
+    interpolation (str): 'linear' (the paper, default) or 'cubic' gear-angle interpolation.
+    status_period_s (float): period of the summary status, s (0.1..60, default 1).
+    max_pending_batches (int): edge batches kept while no config has arrived (default 2000).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import deque
+from collections.abc import Callable
+
+from rclpy.node import Node
+
+from gear_encoders.errors import EncoderDataError
+from gear_encoders.stream import StreamingReconstructor, StreamUpdate
+from gear_msgs_py import codecs, topics
+from gear_msgs_py.errors import ContractError
+from gear_msgs_py.messages import DiagnosticStatusData, EdgeBatch
+from gear_msgs_py.rig_config import RigConfig
+from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
+
+STATUS_NAME = 'gear_twin/te_node'
+OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
+
+
+class TeNode(Node):
+    """Move edge batches into the streaming reconstruction and TE batches out."""
+
+    def __init__(self) -> None:
+        super().__init__('te_node')
+        self.interpolation = declare(self, 'interpolation', 'linear',
+                                     "gear angle interpolation: 'linear' or 'cubic'",
+                                     read_only=True)
+        period = declare(self, 'status_period_s', 1.0, 'summary status period, s',
+                         low=0.1, high=60.0, read_only=True)
+        pending = declare(self, 'max_pending_batches', 2000,
+                          'edge batches kept until a config arrives', low=1, high=100000,
+                          read_only=True)
+        self.config: RigConfig | None = None
+        self.core: StreamingReconstructor | None = None
+        self.pending: deque[EdgeBatch] = deque(maxlen=pending)
+        self.counts = {'pinion_edges': 0, 'gear_edges': 0, 'te_samples': 0, 'bad_messages': 0,
+                       'dropped_before_config': 0, 'missing': 0, 'spurious': 0, 'gap': 0,
+                       'non_monotonic': 0, 'excluded_samples': 0}
+        self.last_problem = ''
+        self.joined_at: dict[str, int] = {}
+        self.te_pub = raw_publisher(self, topics.TE)
+        self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
+        self._subs = [
+            raw_subscription(self, topics.CONFIG, self.on_config),
+            raw_subscription(self, topics.PINION_EDGES, self._edges_callback('pinion')),
+            raw_subscription(self, topics.GEAR_EDGES, self._edges_callback('gear')),
+        ]
+        self.create_timer(period, self.publish_summary)
+
+    # --- message handling --------------------------------------------------------------------
+
+    def on_config(self, data: bytes) -> None:
+        """Take a (new) rig configuration; restart the reconstruction if it changed."""
+        try:
+            config = codecs.decode_config(data)
+            core = StreamingReconstructor(config, self.interpolation)
+        except (ContractError, EncoderDataError) as exc:
+            self.report(ERROR, f'rejected rig config: {exc}')
+            return
+        if self.config is not None and config == self.config:
+            return
+        restarted = self.config is not None
+        self.config, self.core = config, core
+        self.joined_at.clear()
+        self.report(OK, ('rig config changed: TE reconstruction restarted' if restarted
+                         else 'rig config received'))
+        while self.pending:
+            self.push(self.pending.popleft())
+
+    def _edges_callback(self, encoder: str) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            try:
+                batch = codecs.decode_edges(data)
+            except ContractError as exc:
+                self.counts['bad_messages'] += 1
+                self.report(ERROR, f'rejected {encoder} edge message: {exc}')
+                return
+            if batch.encoder != encoder:
+                self.counts['bad_messages'] += 1
+                self.report(ERROR, f'{batch.encoder} edges arrived on the {encoder} topic')
+                return
+            if self.core is None:
+                if len(self.pending) == self.pending.maxlen:
+                    self.counts['dropped_before_config'] += len(self.pending[0])
+                    self.report(WARN, 'edges arrive but no rig config yet: oldest batches dropped')
+                self.pending.append(batch)
+                return
+            self.push(batch)
+
+        return callback
+
+    def push(self, batch: EdgeBatch) -> None:
+        """Hand one batch to the core; publish TE and report what it found."""
+        assert self.core is not None
+        self.counts[f'{batch.encoder}_edges'] += len(batch)
+        if batch.encoder not in self.joined_at:
+            self.joined_at[batch.encoder] = batch.first_index
+            if batch.first_index > 0:
+                self.report(WARN, f'joined the {batch.encoder} edge stream at edge '
+                                  f'{batch.first_index}: resynchronised')
+        try:
+            update: StreamUpdate = (self.core.push_pinion(batch) if batch.encoder == 'pinion'
+                                    else self.core.push_gear(batch))
+        except EncoderDataError as exc:
+            self.counts['bad_messages'] += 1
+            self.report(ERROR, f'{batch.encoder} edges rejected: {exc}')
+            return
+        if len(update.te):
+            self.te_pub.publish(codecs.encode_te(update.te))
+            self.counts['te_samples'] += len(update.te)
+        self.counts['excluded_samples'] += len(update.excluded_edge_index)
+        if update.events:
+            for event in update.events:
+                self.counts[event.kind] = self.counts.get(event.kind, 0) + 1
+            self.report(WARN, '; '.join(e.message for e in update.events[:5]))
+
+    # --- diagnostics -------------------------------------------------------------------------
+
+    def report(self, level: int, message: str) -> None:
+        """Publish one status now (and remember problems for the summary)."""
+        if level != OK:
+            self.last_problem = message
+            self.get_logger().warning(message)
+        self._publish(level, message)
+
+    def publish_summary(self) -> None:
+        """Periodic status: counts since start; WARN while problems were seen."""
+        if self.core is None:
+            self._publish(WARN, 'waiting for the rig config on rig/config')
+            return
+        problems = sum(self.counts[k] for k in ('bad_messages', 'dropped_before_config',
+                                                'missing', 'spurious', 'gap', 'non_monotonic'))
+        level = OK if problems == 0 else WARN
+        message = 'reconstructing TE' if problems == 0 else f'last problem: {self.last_problem}'
+        self._publish(level, message)
+
+    def _publish(self, level: int, message: str) -> None:
+        values = {k: str(v) for k, v in self.counts.items()}
+        values['interpolation'] = self.interpolation
+        hardware = 'gear_pair_unknown' if self.config is None else self.config.hardware_id
+        status = DiagnosticStatusData(STATUS_NAME, level, message, hardware,
+                                      tuple(values.items()))
+        now = self.get_clock().now().nanoseconds
+        self.diag_pub.publish(codecs.encode_diagnostics([status], now))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``ros2 run gear_encoders te_node``."""
+    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
+        print(__doc__)
+        return 0
+    return run_node(TeNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

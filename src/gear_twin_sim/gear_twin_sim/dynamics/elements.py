@@ -81,9 +81,12 @@ class TimoshenkoBeam:
     outer_diameter_m: float
     inner_diameter_m: float = 0.0
     material: Material = Material()
+    #: multiplies the axial and bending stiffness (1: the real shaft; large: laterally rigid)
+    stiffening: float = 1.0
 
     def __post_init__(self) -> None:
         _positive(f'{self.name}.length_m', self.length_m)
+        _positive(f'{self.name}.stiffening', self.stiffening)
         _positive(f'{self.name}.outer_diameter_m', self.outer_diameter_m)
         _non_negative(f'{self.name}.inner_diameter_m', self.inner_diameter_m)
         if self.inner_diameter_m >= self.outer_diameter_m:
@@ -170,7 +173,8 @@ class TimoshenkoBeam:
         bar_mass = np.array([[2.0, 1.0], [1.0, 2.0]]) * L / 6.0
         polar = 2.0 * self.second_moment_m4
         for dof, stiffness, mass in (
-            (U, mat.young_pa * self.area_m2 / L, mat.density_kg_m3 * self.area_m2),
+            (U, self.stiffening * mat.young_pa * self.area_m2 / L,
+             mat.density_kg_m3 * self.area_m2),
             (THETA, mat.shear_pa * polar / L, mat.density_kg_m3 * polar),
         ):
             idx = [dof, DOFS_PER_NODE + dof]
@@ -181,7 +185,7 @@ class TimoshenkoBeam:
         for trans, rot, sign in ((V, PSI, 1.0), (W, PHI, -1.0)):
             idx = [trans, rot, DOFS_PER_NODE + trans, DOFS_PER_NODE + rot]
             t = np.diag([1.0, sign, 1.0, sign])
-            k[np.ix_(idx, idx)] += t @ kb @ t
+            k[np.ix_(idx, idx)] += self.stiffening * (t @ kb @ t)
             m[np.ix_(idx, idx)] += t @ mb @ t
         return k, m
 

@@ -10,9 +10,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from gear_twin_sim.cli import dynamics_commands, mesh_commands
+from gear_twin_sim.cli import dynamics_commands, graph_commands, mesh_commands
 
-GROUPS = (mesh_commands, dynamics_commands)
+GROUPS = (mesh_commands, dynamics_commands, graph_commands)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,155 @@
+"""`gear-encoders`: reconstruct TE from the edge streams recorded in a bag.
+
+Commands:
+    gear-encoders reconstruct BAG [--json] [--out BAG2] [--interpolation linear|cubic]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from gear_encoders.errors import EncoderDataError
+from gear_encoders.reconstruct import TeResult, reconstruct
+from gear_msgs_py.bag import BagWriter, load_run
+from gear_msgs_py.errors import ContractError
+from gear_msgs_py.messages import TeBatch
+
+if TYPE_CHECKING:
+    from gear_msgs_py.bag import RecordedRun
+
+TE_MESSAGE_SAMPLES = 12_500  # 0.1 s of pinion edges at 30 Hz and 2500 lines per message
+
+
+def truth_error_um(result: TeResult, run: RecordedRun, first_tick: int) -> np.ndarray | None:
+    """Reconstructed minus true TE (um on the pinion base circle), mean offset removed.
+
+    The encoder model latches floor(t f_timer) of simulated time, so a sample at time_s after
+    the first pinion edge happened at simulated time time_s + first_tick / f_timer; the truth
+    is linearly interpolated there. Samples outside the truth's time span are left out.
+
+    Args:
+        result: the reconstruction.
+        run: the recorded run (its true_te may be None).
+        first_tick: latched count of the first pinion edge.
+
+    Returns:
+        The error per compared sample, or None when the bag holds no usable ground truth.
+    """
+    truth = run.true_te
+    if truth is None or len(truth) < 2 or result.te_rad.size == 0:
+        return None
+    t = result.time_s + first_tick / float(run.config.timer.frequency_hz)
+    inside = (t >= truth.time_s[0]) & (t <= truth.time_s[-1])
+    if not np.any(inside):
+        return None
+    error = result.te_rad[inside] - np.interp(t[inside], truth.time_s, truth.te_rad)
+    return (error - error.mean()) * result.base_radius_m * 1e6
+
+
+def summary(result: TeResult, error_um: np.ndarray | None) -> dict[str, Any]:
+    """The JSON summary of a reconstruction (keys of issue 5).
+
+    Args:
+        result: the reconstruction.
+        error_um: truth_error_um output or None.
+
+    Returns:
+        JSON-ready dict.
+    """
+    te_um = result.te_um
+    has = te_um.size > 0
+    return {
+        'samples': int(te_um.size),
+        'te_mean_um': float(te_um.mean()) if has else None,
+        'te_rms_um': float(np.sqrt(np.mean((te_um - te_um.mean()) ** 2))) if has else None,
+        'te_peak_to_peak_um': float(np.ptp(te_um)) if has else None,
+        'error_vs_truth_rms_um': None if error_um is None else float(np.sqrt(np.mean(error_um**2))),
+        'error_vs_truth_max_um': None if error_um is None else float(np.max(np.abs(error_um))),
+        'gaps': sum(1 for e in result.events if e.kind == 'gap'),
+        'missing_edges': result.count('missing'),
+        'spurious_edges': result.count('spurious'),
+        'non_monotonic_edges': result.count('non_monotonic'),
+        'excluded_samples': int(result.excluded_edge_index.size),
+        'events': [event.to_dict() for event in result.events[:100]],
+    }
+
+
+def write_result(path: Path, run: RecordedRun, result: TeResult, first_tick: int) -> None:
+    """Write config, edge streams, ground truth (if any) and the TE stream into a new bag.
+
+    Args:
+        path: bag to create.
+        run: the source run.
+        result: the reconstruction.
+        first_tick: latched count of the first pinion edge (log times are simulated time).
+    """
+    t0_s = first_tick / float(run.config.timer.frequency_hz)
+    with BagWriter(path) as bag:
+        bag.write_config(run.config, 0)
+        for batches in run.edge_batches.values():
+            for batch in batches:
+                bag.write_edges(batch, 0)
+        if run.true_te is not None:
+            bag.write_true_te(run.true_te, 0)
+        for start in range(0, result.te_rad.size, TE_MESSAGE_SAMPLES):
+            part = slice(start, start + TE_MESSAGE_SAMPLES)
+            batch = TeBatch(result.edge_index[part], result.time_s[part], result.te_rad[part])
+            bag.write_te(batch, round((t0_s + float(batch.time_s[-1])) * 1e9))
+
+
+def _reconstruct(args: argparse.Namespace) -> int:
+    """Run the reconstruct command."""
+    run = load_run(args.bag)
+    pinion, gear = run.edge_batches.get('pinion'), run.edge_batches.get('gear')
+    if not pinion or not gear:
+        raise EncoderDataError(f'bag {args.bag} needs both a pinion and a gear edge stream.')
+    result = reconstruct(pinion, gear, run.config, interpolation=args.interpolation)
+    first_tick = int(pinion[0].edge_ticks[0]) if len(pinion[0]) else 0
+    info = summary(result, truth_error_um(result, run, first_tick))
+    if args.out is not None:
+        write_result(args.out, run, result, first_tick)
+        info['out'] = str(args.out)
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"{info['samples']} TE samples, p-p {info['te_peak_to_peak_um']} um, "
+              f"rms {info['te_rms_um']} um; gaps {info['gaps']}, missing {info['missing_edges']}, "
+              f"spurious {info['spurious_edges']}; error vs truth rms "
+              f"{info['error_vs_truth_rms_um']} um")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The gear-encoders argument parser."""
+    parser = argparse.ArgumentParser(prog='gear-encoders', description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    p = sub.add_parser('reconstruct', help='TE from the edge streams of a bag (Eq. 6)')
+    p.add_argument('bag', type=Path)
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--out', type=Path, default=None, help='write the TE stream into this new bag')
+    p.add_argument('--interpolation', choices=('linear', 'cubic'), default='linear',
+                   help='gear angle interpolation at pinion edges (default: linear, the paper)')
+    p.set_defaults(func=_reconstruct)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run gear-encoders; errors print one line on stderr and exit 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ContractError, EncoderDataError, OSError) as exc:
+        print(f'gear-encoders {args.command}: error: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

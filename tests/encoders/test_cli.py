@@ -1,0 +1,74 @@
+"""`gear-encoders reconstruct BAG`: summary JSON, ground-truth comparison, TE bag output, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from te_analytic import CONFIG, RB1, Harmonics, analytic_run, split, tick_bound_rad
+
+from gear_encoders.cli import main
+from gear_msgs_py.bag import BagWriter, load_run
+from gear_msgs_py.messages import TrueTeBatch
+
+KEYS = {'samples', 'te_mean_um', 'te_rms_um', 'te_peak_to_peak_um', 'error_vs_truth_rms_um',
+        'error_vs_truth_max_um', 'gaps', 'missing_edges', 'spurious_edges'}
+TE = Harmonics(480.0, (5e-6 / RB1,), (0.4,))  # 5 um amplitude at the mesh frequency
+
+
+def _record(path, truth=True, drop=None):
+    run = analytic_run(30.0, 0.05, TE)
+    pinion = split(run.pinion, [1000] * 10)
+    if drop is not None:
+        del pinion[drop]
+    with BagWriter(path) as bag:
+        bag.write_config(CONFIG, 0)
+        for batch in pinion + split(run.gear, [700] * 10):
+            bag.write_edges(batch, 0)
+        if truth:
+            t = np.arange(0.0, 0.05, 1e-6)
+            bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, TE.value(t)), 0)
+    return run
+
+
+def test_reconstruct_prints_the_summary_and_compares_with_ground_truth(tmp_path, capsys):
+    _record(tmp_path / 'run')
+    assert main(['reconstruct', str(tmp_path / 'run'), '--json']) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert set(info) >= KEYS
+    assert info['samples'] > 3700
+    # a 5 um sine: rms 5 / sqrt 2, p-p 10 um
+    assert abs(info['te_rms_um'] - 5.0 / np.sqrt(2)) < 0.05
+    assert abs(info['te_peak_to_peak_um'] - 10.0) < 0.2
+    bound_um = tick_bound_rad(30.0) * RB1 * 1e6
+    assert info['error_vs_truth_rms_um'] <= 0.75 * bound_um
+    assert info['error_vs_truth_max_um'] <= 1.4 * bound_um
+    assert (info['gaps'], info['missing_edges'], info['spurious_edges']) == (0, 0, 0)
+
+
+def test_reconstruct_reports_a_dropped_message_and_null_truth_without_ground_truth(tmp_path,
+                                                                                    capsys):
+    _record(tmp_path / 'run', truth=False, drop=2)
+    assert main(['reconstruct', str(tmp_path / 'run'), '--json']) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info['gaps'] == 1
+    assert info['error_vs_truth_rms_um'] is None and info['error_vs_truth_max_um'] is None
+
+
+def test_reconstruct_writes_the_te_stream_into_a_new_bag(tmp_path, capsys):
+    _record(tmp_path / 'run')
+    assert main(['reconstruct', str(tmp_path / 'run'), '--json', '--out',
+                 str(tmp_path / 'te')]) == 0
+    info = json.loads(capsys.readouterr().out)
+    written = load_run(tmp_path / 'te')
+    assert written.te is not None and len(written.te) == info['samples']
+    assert written.true_te is not None
+    source = load_run(tmp_path / 'run')
+    for name in ('pinion', 'gear'):
+        assert written.edge_batches[name] == source.edge_batches[name]
+
+
+def test_a_missing_bag_is_one_error_line_and_exit_2(tmp_path, capsys):
+    assert main(['reconstruct', str(tmp_path / 'nothing')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('gear-encoders reconstruct: error: ') and err.count('\n') == 1

@@ -2,7 +2,8 @@
 
 The band [k Fm - Fm / 2, k Fm + Fm / 2) of the record's spectrum is shifted to zero and
 transformed back: the complex envelope z(theta) gives the amplitude modulation |z| and the phase
-modulation arg z (unwrapped, linear trend removed) along the pinion angle (McFadden 1986).
+modulation arg z (unwrapped, mean removed: on a record of whole revolutions the carrier sits
+on a bin, so there is no linear phase trend) along the pinion angle (McFadden 1986).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ class Demodulation:
     Attributes:
         pinion_angle_rad: pinion angle of each sample from the record's first sample, rad.
         amplitude: amplitude envelope, rad of the pinion.
-        phase_rad: phase modulation, rad (of the carrier), trend removed.
+        phase_rad: phase modulation, rad (of the carrier), mean removed.
     """
 
     pinion_angle_rad: np.ndarray
@@ -50,5 +51,5 @@ def demodulate(
     envelope = np.fft.ifft(np.roll(np.where(keep, spectrum, 0), -shift)) * 2.0
     angle = np.arange(n) * (2.0 * np.pi / pinion_pulses_per_rev)
     phase = np.unwrap(np.angle(envelope))
-    phase = phase - np.polyval(np.polyfit(angle, phase, 1), angle)
+    phase = phase - phase.mean()  # the carrier k Z1 R is a whole bin: no frequency offset
     return Demodulation(angle, np.abs(envelope), phase)

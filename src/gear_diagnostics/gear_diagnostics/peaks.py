@@ -8,8 +8,12 @@ bins lying at least 3 native bins away from every hunting-period grid line. Sync
 (and their +-2-bin Blackman skirts) occupy only grid lines and their neighbours, so those bins
 hold non-synchronous content only: noise, transients, speed-unrelated components. When the
 record is too short to leave such bins (fewer than 6 hunting periods) the median of all band
-bins is used. The floor never drops below ``NUMERICAL_FLOOR`` x the spectrum maximum, so
-rounding noise on a noise-free synthetic record is not counted.
+bins is used. The floor never drops below ``DYNAMIC_RANGE`` (1e-4, -80 dB) x the spectrum
+maximum: deterministic lines that weak are measurement artefacts, not tooth faults. At a
+constant speed the 80 MHz timer quantisation of Eq. 6 is a periodic pattern whose lines sit on
+the hunting grid at ~1e-8 rad (5e-5 of a 3e-4 rad H1), above any noise floor estimated off
+the grid; rounding of a noise-free synthetic record sits lower still. The threshold is thus at
+least 4e-4 of the spectrum maximum (-68 dB).
 
 The default margin of 4 (12 dB) puts the false-peak rate of Rayleigh-distributed noise bins at
 exp(-(4 x 1.1774)^2 / 2) = 1.5e-5 per bin, i.e. about 0.01 false peaks over [4 Fm, 6 Fm].
@@ -24,7 +28,7 @@ import numpy as np
 from gear_diagnostics.errors import DiagnosticsError
 
 PEAK_MARGIN = 4.0
-NUMERICAL_FLOOR = 1e-10
+DYNAMIC_RANGE = 1e-4
 SKIRT_BINS = 3  # the periodic Blackman line shape spans +-2 bins; 3 bins away it is exactly zero
 
 
@@ -69,7 +73,7 @@ def noise_floor(
     chosen = quiet if quiet.size else bins
     floor = float(np.median(native_amplitude[chosen]))
     top = float(native_amplitude[1:].max()) if native_amplitude.size > 1 else 0.0
-    return max(floor, NUMERICAL_FLOOR * top)
+    return max(floor, DYNAMIC_RANGE * top)
 
 
 def find_peaks(

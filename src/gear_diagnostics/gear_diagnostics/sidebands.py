@@ -26,12 +26,14 @@ class SidebandInterval:
         spacing_hz: median spacing of consecutive lines (the harmonics included), Hz, or None.
         lower_energy: sum of squared normalised peak amplitudes in the interval's lower half.
         upper_energy: the same in the upper half (a peak exactly at the middle counts half in each).
+        orders: pinion orders of the sideband peaks (for plots; not in the JSON).
     """
 
     count: int
     spacing_hz: float | None
     lower_energy: float
     upper_energy: float
+    orders: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, float | int | None]:
         """JSON form."""
@@ -57,7 +59,7 @@ def sideband_interval(
     weight_low = np.where(np.isclose(inside.order, middle), 0.5, inside.order < middle)
     lower = float(np.sum(energy * weight_low))
     upper = float(np.sum(energy * (1.0 - weight_low)))
-    return SidebandInterval(len(inside), spacing_hz, lower, upper)
+    return SidebandInterval(len(inside), spacing_hz, lower, upper, tuple(inside.order.tolist()))
 
 
 def sideband_table(

@@ -3,7 +3,8 @@
 TE(i) = i dtheta1 - (Z2 / Z1) theta2(i), theta2 interpolated between the gear edges around
 pinion edge i. Everything is computed per sample from integers (line numbers, unwrapped counts),
 so the value of a sample does not depend on which other samples are computed with it: this is
-what makes the streaming reconstruction bit-identical to the batch one.
+what makes the streaming reconstruction bit-identical to the batch one. The per-sample loop is
+compiled (numba), one pass over the pinion edges with a merge walk over the gear edges.
 
 Exactness: with a / b = Z2 N1 / (Z1 N2) in lowest terms,
 TE(i) = 2 pi / (N1 b) * (i b - a g_j - a frac), where g_j is the gear line before the pinion edge
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from math import gcd
 
 import numpy as np
+from numba import njit
 
 from gear_encoders.edge_checks import FLAG_SUSPECT
 
@@ -58,112 +60,92 @@ class LineRatio:
         return cls(a // g, b // g, 2.0 * np.pi / (int(pinion_ppr) * (b // g)))
 
 
-def bracket(pinion_ticks: np.ndarray, gear_ticks: np.ndarray) -> np.ndarray:
-    """Index j of the last gear edge at or before each pinion edge (-1 if none).
+@njit(cache=True, inline='always')
+def linear_fraction(tp, g_ticks, g_lines, g_flags, j):
+    """Gear line count minus g_lines[j] at pinion count tp, linear (the paper's Eq. 6 choice).
 
-    Args:
-        pinion_ticks: unwrapped pinion edge counts (int64, increasing).
-        gear_ticks: unwrapped gear edge counts on the same time base (int64, increasing).
-
-    Returns:
-        int64 indices into gear_ticks.
+    Returns (frac, valid): valid when the interval j, j+1 is one line and neither edge is suspect.
     """
-    return np.searchsorted(gear_ticks, pinion_ticks, side='right').astype(np.int64) - 1
-
-
-def linear_fraction(
-    pinion_ticks: np.ndarray,
-    gear_ticks: np.ndarray,
-    gear_lines: np.ndarray,
-    gear_flags: np.ndarray,
-    j: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Linear interpolation of the gear line count at pinion edge times (the paper's Eq. 6 choice).
-
-    Args:
-        pinion_ticks: pinion edge counts.
-        gear_ticks: gear edge counts.
-        gear_lines: gear line numbers.
-        gear_flags: gear edge flags.
-        j: bracket indices, with 0 <= j and j + 1 < len(gear_ticks).
-
-    Returns:
-        (frac in [0, 1) of the gear interval j, valid: the interval is one line and unsuspected).
-    """
-    t0 = gear_ticks[j]
-    frac = (pinion_ticks - t0) / (gear_ticks[j + 1] - t0)
-    valid = ((gear_lines[j + 1] - gear_lines[j]) == 1) & (
-        ((gear_flags[j] | gear_flags[j + 1]) & FLAG_SUSPECT) == 0
-    )
+    t0 = g_ticks[j]
+    frac = (tp - t0) / (g_ticks[j + 1] - t0)
+    flags = g_flags[j] | g_flags[j + 1]
+    valid = (g_lines[j + 1] - g_lines[j] == 1) and (flags & FLAG_SUSPECT) == 0
     return frac, valid
 
 
-def cubic_fraction(
-    pinion_ticks: np.ndarray,
-    gear_ticks: np.ndarray,
-    gear_lines: np.ndarray,
-    gear_flags: np.ndarray,
-    j: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Cubic (4-point Lagrange) interpolation of the gear line count (beyond the paper).
+@njit(cache=True, inline='always')
+def cubic_fraction(tp, g_ticks, g_lines, g_flags, j):
+    """Gear line count minus g_lines[j] at pinion count tp, 4-point Lagrange (beyond the paper).
 
-    The gear angle is known at its edges j-1 .. j+2 as line numbers at their times; the cubic
-    through them follows the curvature that linear interpolation flattens, which is what
-    attenuates the higher mesh harmonics.
-
-    Args:
-        pinion_ticks: pinion edge counts.
-        gear_ticks: gear edge counts.
-        gear_lines: gear line numbers.
-        gear_flags: gear edge flags.
-        j: bracket indices, with 1 <= j and j + 2 < len(gear_ticks).
-
-    Returns:
-        (frac: gear line count minus gear_lines[j] at the pinion edge, valid: the four edges are
-        consecutive lines and unsuspected).
+    The cubic through the gear edges j-1 .. j+2 (values -1, 0, 1, 2 lines at their times)
+    follows the curvature that linear interpolation flattens, which is what attenuates the
+    higher mesh harmonics. Returns (frac, valid): valid when the four edges are consecutive
+    lines and none is suspect.
     """
-    t0 = gear_ticks[j]
-    x = (pinion_ticks - t0).astype(np.float64)
-    xm = (gear_ticks[j - 1] - t0).astype(np.float64)
-    x1 = (gear_ticks[j + 1] - t0).astype(np.float64)
-    x2 = (gear_ticks[j + 2] - t0).astype(np.float64)
-    # Lagrange basis at nodes xm, 0, x1, x2 with values -1, 0, 1, 2 (consecutive lines).
+    t0 = g_ticks[j]
+    x = float(tp - t0)
+    xm = float(g_ticks[j - 1] - t0)
+    x1 = float(g_ticks[j + 1] - t0)
+    x2 = float(g_ticks[j + 2] - t0)
     lm = x * (x - x1) * (x - x2) / (xm * (xm - x1) * (xm - x2))
     l1 = x * (x - xm) * (x - x2) / (x1 * (x1 - xm) * (x1 - x2))
     l2 = x * (x - xm) * (x - x1) / (x2 * (x2 - xm) * (x2 - x1))
     frac = -lm + l1 + 2.0 * l2
-    lines_ok = (gear_lines[j + 2] - gear_lines[j - 1]) == 3
-    flags = gear_flags[j - 1] | gear_flags[j] | gear_flags[j + 1] | gear_flags[j + 2]
-    return frac, lines_ok & ((flags & FLAG_SUSPECT) == 0)
+    flags = g_flags[j - 1] | g_flags[j] | g_flags[j + 1] | g_flags[j + 2]
+    valid = (g_lines[j + 2] - g_lines[j - 1] == 3) and (flags & FLAG_SUSPECT) == 0
+    return frac, valid
 
 
-def te_units(pinion_lines: np.ndarray, gear_lines_at: np.ndarray, ratio: LineRatio) -> np.ndarray:
-    """Integer part of Eq. 6 in line units, i b - a g_j (int64, exact).
+@njit(cache=True)
+def sample_pinion_edges(p_ticks, p_lines, p_flags, g_ticks, g_lines, g_flags, cubic, a, b,
+                        rad_per_unit, first_tick, frequency_hz, reference, reference_frac,
+                        out_index, out_time, out_te, out_excluded):
+    """Evaluate Eq. 6 at every pinion edge whose gear neighbourhood is known.
 
-    Args:
-        pinion_lines: pinion line numbers i.
-        gear_lines_at: gear line number g_j of the bracketing gear edge.
-        ratio: the Eq. 6 line ratio.
+    Pinion edge i at count tp: j is the last gear edge at or before tp; the sample needs gear
+    edges j .. j+1 (linear) or j-1 .. j+2 (cubic). Samples run in order and stop at the first
+    one whose later gear edges have not arrived; a sample missing an earlier gear edge (stream
+    start) or with an invalid neighbourhood or a suspect pinion edge is excluded. The first valid
+    sample ever fixes the offset: reference = [set, units0], reference_frac = [frac0].
 
-    Returns:
-        int64 array.
+    Returns (samples consumed, valid samples written, excluded written, j of the last consumed).
     """
-    return pinion_lines * ratio.b - ratio.a * gear_lines_at
-
-
-def te_rad(
-    units: np.ndarray, frac: np.ndarray, units0: int, frac0: float, ratio: LineRatio
-) -> np.ndarray:
-    """Eq. 6 TE in pinion rad with the offset of a reference sample removed.
-
-    Args:
-        units: te_units of each sample.
-        frac: interpolated gear fraction of each sample.
-        units0: te_units of the reference sample.
-        frac0: frac of the reference sample.
-        ratio: the Eq. 6 line ratio.
-
-    Returns:
-        TE (rad), zero at the reference sample.
-    """
-    return ((units - units0).astype(np.float64) - ratio.a * (frac - frac0)) * ratio.rad_per_unit
+    behind = 1 if cubic else 0
+    ahead = 2 if cubic else 1
+    ng = g_ticks.size
+    j = -1
+    n_valid = 0
+    n_excluded = 0
+    consumed = 0
+    j_last = -1
+    for i in range(p_ticks.size):
+        tp = p_ticks[i]
+        while j + 1 < ng and g_ticks[j + 1] <= tp:
+            j += 1
+        if j + ahead >= ng:
+            break
+        consumed = i + 1
+        j_last = j
+        valid = False
+        frac = 0.0
+        if j >= behind:
+            if cubic:
+                frac, valid = cubic_fraction(tp, g_ticks, g_lines, g_flags, j)
+            else:
+                frac, valid = linear_fraction(tp, g_ticks, g_lines, g_flags, j)
+        valid = valid and (p_flags[i] & FLAG_SUSPECT) == 0
+        if not valid:
+            out_excluded[n_excluded] = p_lines[i]
+            n_excluded += 1
+            continue
+        units = p_lines[i] * b - a * g_lines[j]
+        if reference[0] == 0:
+            reference[0] = 1
+            reference[1] = units
+            reference_frac[0] = frac
+        out_index[n_valid] = p_lines[i]
+        out_time[n_valid] = (tp - first_tick) / frequency_hz
+        offset_free = float(units - reference[1]) - a * (frac - reference_frac[0])
+        out_te[n_valid] = offset_free * rad_per_unit
+        n_valid += 1
+    return consumed, n_valid, n_excluded, j_last

@@ -19,17 +19,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gear_encoders.angular_method import (
-    CUBIC,
-    INTERPOLATIONS,
-    LineRatio,
-    bracket,
-    cubic_fraction,
-    linear_fraction,
-    te_rad,
-    te_units,
-)
-from gear_encoders.edge_checks import FLAG_SUSPECT, EdgeCleaner, EdgeEvent
+from gear_encoders.angular_method import CUBIC, INTERPOLATIONS, LineRatio, sample_pinion_edges
+from gear_encoders.edge_checks import EdgeCleaner, EdgeEvent
 from gear_encoders.errors import EncoderDataError
 from gear_msgs_py.messages import TeBatch
 
@@ -113,8 +104,7 @@ class StreamingReconstructor:
         self._frequency_hz = float(config.timer.frequency_hz)
         self._pinion = EdgeCleaner(self.pinion_encoder.name, bits)
         self._gear = EdgeCleaner(self.gear_encoder.name, bits)
-        self._behind, self._ahead = (1, 2) if interpolation == CUBIC else (0, 1)
-        self._fraction = cubic_fraction if interpolation == CUBIC else linear_fraction
+        self._behind = 1 if interpolation == CUBIC else 0
         self._gear_shift: int | None = None
         self._g_ticks = np.empty(0, np.int64)
         self._g_lines = np.empty(0, np.int64)
@@ -122,8 +112,8 @@ class StreamingReconstructor:
         self._p_ticks = np.empty(0, np.int64)
         self._p_lines = np.empty(0, np.int64)
         self._p_flags = np.empty(0, np.uint8)
-        self._last_j: int | None = None
-        self._reference: tuple[int, float] | None = None
+        self._reference = np.zeros(2, np.int64)  # [set, te_units of the first valid sample]
+        self._reference_frac = np.zeros(1)  # gear fraction of the first valid sample
 
     def push_pinion(self, batch: EdgeBatch) -> StreamUpdate:
         """Take the next pinion EdgeBatch.
@@ -193,40 +183,23 @@ class StreamingReconstructor:
         """Compute every pinion sample whose gear neighbourhood is now confirmed."""
         if not self._align_gear() or self._p_ticks.size == 0:
             return StreamUpdate(_empty_te(), events)
-        j = bracket(self._p_ticks, self._g_ticks)
-        # j never decreases along the pinion edges, so the computable samples are a prefix.
-        ready = int(np.count_nonzero(j + self._ahead < self._g_ticks.size))
-        if ready == 0:
+        n = self._p_ticks.size
+        index, time_s, te = np.empty(n, np.int64), np.empty(n), np.empty(n)
+        excluded = np.empty(n, np.int64)
+        consumed, n_valid, n_excluded, j_last = sample_pinion_edges(
+            self._p_ticks, self._p_lines, self._p_flags, self._g_ticks, self._g_lines,
+            self._g_flags, self.interpolation == CUBIC, self.ratio.a, self.ratio.b,
+            self.ratio.rad_per_unit, self._pinion.first_raw, self._frequency_hz,
+            self._reference, self._reference_frac, index, time_s, te, excluded,
+        )
+        if consumed == 0:
             return StreamUpdate(_empty_te(), events)
-        j_ready = j[:ready]
-        p_ticks, p_lines, p_flags = (self._p_ticks[:ready], self._p_lines[:ready],
-                                     self._p_flags[:ready])
-        alive = j_ready >= self._behind
-        frac = np.zeros(ready)
-        valid = np.zeros(ready, dtype=bool)
-        if np.any(alive):
-            frac[alive], valid[alive] = self._fraction(
-                p_ticks[alive], self._g_ticks, self._g_lines, self._g_flags, j_ready[alive]
-            )
-        valid &= (p_flags & FLAG_SUSPECT) == 0
-        units = te_units(p_lines, self._g_lines[np.maximum(j_ready, 0)], self.ratio)
-        if self._reference is None and np.any(valid):
-            first = int(np.argmax(valid))
-            self._reference = (int(units[first]), float(frac[first]))
-        if self._reference is None:
-            te = _empty_te()
-        else:
-            te = TeBatch(
-                edge_index=p_lines[valid],
-                time_s=(p_ticks[valid] - self._pinion.first_raw) / self._frequency_hz,
-                te_rad=te_rad(units[valid], frac[valid], *self._reference, self.ratio),
-            )
-        excluded = p_lines[~valid]
-        self._p_ticks, self._p_lines, self._p_flags = (self._p_ticks[ready:],
-                                                       self._p_lines[ready:],
-                                                       self._p_flags[ready:])
-        self._trim_gear(int(j_ready[-1]))
-        return StreamUpdate(te, events, excluded)
+        self._p_ticks = self._p_ticks[consumed:]
+        self._p_lines = self._p_lines[consumed:]
+        self._p_flags = self._p_flags[consumed:]
+        self._trim_gear(j_last)
+        return StreamUpdate(TeBatch(index[:n_valid], time_s[:n_valid], te[:n_valid]), events,
+                            excluded[:n_excluded])
 
     def _trim_gear(self, j_last: int) -> None:
         """Forget gear edges that no future pinion sample can need."""

@@ -151,6 +151,8 @@ class Simulation:
             e.name: EncoderModel(e, cfg.timer, imperf, cfg.seed) for e in self._encoders()
         }
         self._history = CellHistory.empty(CHUNK_STEPS, self.mesh.max_cells)
+        self._memory = np.zeros((3, self.mesh.max_cells))
+        self._memory_pair = np.full(self.mesh.max_cells, -1, np.int64)
         self._started = False
 
     def _start_quasi_static(self) -> None:
@@ -245,11 +247,12 @@ class Simulation:
         ops = self.operators
         out = np.empty((steps, nm.N_OUT))
         failures = nm.run_steps(
-            self.x, self.v, self.a, self.p, ops.a_x, ops.a_v, ops.a_a, ops.y_force,
+            self.x, self.v, self.a, self.p, ops.a_state, ops.y_force,
             ops.y_inertial, ops.z, ops.s, ops.u, ops.coefficients, self.dt_s, np.zeros(steps),
             h.n_cells, h.line, h.axial, h.length, h.compliance, h.separation, h.radius, h.pair,
             self.system.coefficient, self.system.offset, self.system.output_dofs,
-            self.system.ratio, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, out)
+            self.system.ratio, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, self._memory,
+            self._memory_pair, out)
         nm.check_failures(failures, steps)
         self.step_count += steps
         return StepResults.from_loop(time, angles, out, self.omega, self.system.ratio,

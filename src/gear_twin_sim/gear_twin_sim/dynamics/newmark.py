@@ -19,13 +19,13 @@ reduction: the physics is identical to assembling K(t, X) of Eq. 4 every iterati
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
 from gear_twin_sim.dynamics.errors import SolverError
-from gear_twin_sim.mesh.lundberg import cell_load
 
 BETA = 0.25
 GAMMA = 0.5
@@ -51,9 +51,7 @@ class NewmarkOperators:
     """Constant matrices of one time step size (see the module docstring)."""
 
     dt_s: float
-    a_x: np.ndarray      # Khat^-1 (a0 M + a1 C)
-    a_v: np.ndarray      # Khat^-1 (a2 M + a4 C)
-    a_a: np.ndarray      # Khat^-1 (a3 M + a5 C)
+    a_state: np.ndarray  # Khat^-1 [a0 M + a1 C, a2 M + a4 C, a3 M + a5 C] (n x 3n)
     y_force: np.ndarray  # Khat^-1 F0
     y_inertial: np.ndarray  # Khat^-1 (-M R): Fe2 per unit rigid-body acceleration
     z: np.ndarray        # Khat^-1 U
@@ -96,9 +94,10 @@ def newmark_operators(
     z = k_inv @ basis
     return NewmarkOperators(
         dt_s=dt_s,
-        a_x=k_inv @ (a[0] * mass + a[1] * damping),
-        a_v=k_inv @ (a[2] * mass + a[4] * damping),
-        a_a=k_inv @ (a[3] * mass + a[5] * damping),
+        a_state=np.ascontiguousarray(np.hstack([
+            k_inv @ (a[0] * mass + a[1] * damping),
+            k_inv @ (a[2] * mass + a[4] * damping),
+            k_inv @ (a[3] * mass + a[5] * damping)])),
         y_force=k_inv @ force,
         y_inertial=-(k_inv @ (mass @ rigid_mode)),
         z=np.ascontiguousarray(z),
@@ -130,22 +129,39 @@ def contact_solve(
     line: np.ndarray, axial: np.ndarray, length: np.ndarray, compliance: np.ndarray,
     separation: np.ndarray, radius: np.ndarray, n_cells: int, coefficient: float, offset: float,
     tolerance_m: float, max_iterations: int, g: np.ndarray, w: np.ndarray, k: np.ndarray,
+    pair: np.ndarray, memory: np.ndarray, memory_pair: np.ndarray,
 ) -> int:
     """Solve p + S g(p) = p_target for the mesh coordinates p (the unilateral contact loop).
+
+    Unknowns are p and every cell load w; the equations are the three structural ones and,
+    per cell, Lundberg's Delta(w) = lam w + c_L w (A0 - ln(R)/2 - ln(w)/2) = c . p - e (Eq. 1,
+    the same law as gear_twin_sim.mesh.lundberg). Each iteration is one semi-smooth Newton
+    step on all of them together (one logarithm per cell): cells whose load would turn
+    tensile leave the contact set, cells of the contact zone with Delta > 0 join it, and the
+    loop ends when the contact set is unchanged and p moved by less than the tolerance.
 
     Args:
         p: start value, overwritten by the solution (3).
         p_target: U^T y (3).
-        s: S (3 x 3); zero for a quasi-static solve with S = U^T K_c^-1 U.
-        line, axial, length, compliance, separation, radius: per-cell arrays of the
-            potential cells (first ``n_cells`` used): base-plane coordinates s and z (m),
-            cell length (m), linear compliance (m^2/N), e(M_ij) (m), equivalent radius of
-            curvature (m).
-        coefficient, offset: Lundberg's c_L and A0 (mesh.lundberg); c_L = 0 is the linear law.
+        s: S (3 x 3).
+        line: s of each potential cell (m), first ``n_cells`` used.
+        axial: z of each cell (m).
+        length: cell length (m).
+        compliance: linear compliance per unit length (m^2/N).
+        separation: e(M_ij) (m).
+        radius: equivalent radius of curvature (m).
+        n_cells: number of potential cells.
+        coefficient: Lundberg's c_L (0: linear cells).
+        offset: Lundberg's A0 (mesh.lundberg.lundberg_offset).
         tolerance_m: convergence bound on the deflection change of every cell (m).
         max_iterations: iteration limit.
         g: out, generalised mesh force {sum F, sum F s, sum F z} (3).
-        w, k: work arrays, per-cell load (N/m) and tangent stiffness (N/m^2).
+        w: out, per-cell load (N/m).
+        k: out, per-cell tangent stiffness (N/m^2).
+        pair: tooth-pair index of each cell.
+        memory: (3, max_cells) the previous solve's per-cell w, k and Delta, updated here; it
+            only gives the Newton iteration its start value (w + k dDelta).
+        memory_pair: the tooth pair each memory column belongs to (-1: none), updated here.
 
     Returns:
         Iterations used, negated when the tolerance was not met.
@@ -153,58 +169,99 @@ def contact_solve(
     big_g = np.zeros((3, 3))
     jac = np.zeros((3, 3))
     res = np.zeros(3)
+    rhs = np.zeros(3)
     dp = np.zeros(3)
+    h = np.zeros(3)
+    a = np.empty(max(n_cells, 1))
+    r = np.empty(max(n_cells, 1))
     s_max = 0.0
     z_max = 0.0
     for c in range(n_cells):
         s_max = max(s_max, abs(line[c]))
         z_max = max(z_max, abs(axial[c]))
+        a[c] = offset - 0.5 * math.log(radius[c]) if coefficient != 0.0 else 0.0
+        w[c] = 0.0
+        if memory_pair[c] == pair[c] and memory[0, c] > 0.0:
+            delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
+            w[c] = max(memory[0, c] + memory[1, c] * (delta - memory[2, c]), 0.0)
     for it in range(1, max_iterations + 1):
         g[:] = 0.0
+        h[:] = 0.0
         big_g[:, :] = 0.0
+        changed = False
         for c in range(n_cells):
             delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
-            load, tangent = cell_load(delta, compliance[c], radius[c], coefficient, offset)
-            w[c] = load
-            k[c] = tangent
-            if load > 0.0 or tangent > 0.0:
-                fl = load * length[c]
-                kl = tangent * length[c]
-                cs = line[c]
-                cz = axial[c]
-                g[0] += fl
-                g[1] += fl * cs
-                g[2] += fl * cz
-                big_g[0, 0] += kl
-                big_g[0, 1] += kl * cs
-                big_g[0, 2] += kl * cz
-                big_g[1, 1] += kl * cs * cs
-                big_g[1, 2] += kl * cs * cz
-                big_g[2, 2] += kl * cz * cz
+            if w[c] <= 0.0:
+                if delta <= 0.0:
+                    k[c] = 0.0
+                    continue
+                changed = True
+                # joins the contact set: start from the linear estimate at a typical load
+                w[c] = delta / (compliance[c] + coefficient * (a[c] - 0.5 * math.log(3.0e5)))
+            if coefficient != 0.0:
+                log_w = math.log(w[c])
+                slope = compliance[c] + coefficient * (a[c] - 0.5 - 0.5 * log_w)
+                r[c] = compliance[c] * w[c] + coefficient * w[c] * (a[c] - 0.5 * log_w) - delta
+            else:
+                slope = compliance[c]
+                r[c] = compliance[c] * w[c] - delta
+            k[c] = 1.0 / slope
+            fl = w[c] * length[c]
+            kl = k[c] * length[c]
+            hl = r[c] * kl
+            cs = line[c]
+            cz = axial[c]
+            g[0] += fl
+            g[1] += fl * cs
+            g[2] += fl * cz
+            h[0] += hl
+            h[1] += hl * cs
+            h[2] += hl * cz
+            big_g[0, 0] += kl
+            big_g[0, 1] += kl * cs
+            big_g[0, 2] += kl * cz
+            big_g[1, 1] += kl * cs * cs
+            big_g[1, 2] += kl * cs * cz
+            big_g[2, 2] += kl * cz * cz
         big_g[1, 0] = big_g[0, 1]
         big_g[2, 0] = big_g[0, 2]
         big_g[2, 1] = big_g[1, 2]
+        # (I + S G) dp = -(p + S g - p_target) + S h, then dw_c = k_c (c . dp - r_c)
         for i in range(3):
             res[i] = p[i] - p_target[i] + s[i, 0] * g[0] + s[i, 1] * g[1] + s[i, 2] * g[2]
+            rhs[i] = -res[i] + s[i, 0] * h[0] + s[i, 1] * h[1] + s[i, 2] * h[2]
             for j in range(3):
                 jac[i, j] = (1.0 if i == j else 0.0) + (
                     s[i, 0] * big_g[0, j] + s[i, 1] * big_g[1, j] + s[i, 2] * big_g[2, j])
-        _solve3(jac, res, dp)
+        _solve3(jac, rhs, dp)
         for i in range(3):
-            p[i] -= dp[i]
-        change = abs(dp[0]) + s_max * abs(dp[1]) + z_max * abs(dp[2])
-        if change < tolerance_m:
-            # A last evaluation at the converged p keeps loads consistent with the contact set.
-            g[:] = 0.0
-            for c in range(n_cells):
-                delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
-                load, tangent = cell_load(delta, compliance[c], radius[c], coefficient, offset)
-                w[c] = load
-                k[c] = tangent
-                fl = load * length[c]
+            p[i] += dp[i]
+        g[:] = 0.0
+        for c in range(n_cells):
+            if k[c] > 0.0:
+                w_new = w[c] + k[c] * (dp[0] + line[c] * dp[1] + axial[c] * dp[2] - r[c])
+                if w_new <= 0.0:
+                    # tensile: the cell leaves the contact set (Heaviside of Eq. 4-5)
+                    w_new = 0.0
+                    k[c] = 0.0
+                    changed = True
+                elif coefficient != 0.0 and w_new < 1e-3 * w[c]:
+                    w_new = 1e-3 * w[c]  # keep the logarithm's Newton step safe
+                    changed = True
+                w[c] = w_new
+                fl = w_new * length[c]
                 g[0] += fl
                 g[1] += fl * line[c]
                 g[2] += fl * axial[c]
+        change = abs(dp[0]) + s_max * abs(dp[1]) + z_max * abs(dp[2])
+        if change < tolerance_m and not changed:
+            for c in range(n_cells):
+                memory[0, c] = w[c]
+                memory[1, c] = k[c]
+                memory[2, c] = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
+                memory_pair[c] = pair[c]
+            for c in range(n_cells, memory_pair.shape[0]):
+                memory_pair[c] = -1
             return it
     return -max_iterations
 
@@ -212,20 +269,21 @@ def contact_solve(
 @nb.njit(cache=True)
 def run_steps(
     x: np.ndarray, v: np.ndarray, acc: np.ndarray, p: np.ndarray,
-    a_x: np.ndarray, a_v: np.ndarray, a_a: np.ndarray, y_force: np.ndarray,
+    a_state: np.ndarray, y_force: np.ndarray,
     y_inertial: np.ndarray, z: np.ndarray, s: np.ndarray, u: np.ndarray,
     coefficients: np.ndarray, dt_s: float, rigid_accel: np.ndarray,
     n_cells: np.ndarray, line: np.ndarray, axial: np.ndarray, length: np.ndarray,
     compliance: np.ndarray, separation: np.ndarray, radius: np.ndarray, pair: np.ndarray,
     coefficient: float, offset: float, dofs: np.ndarray, ratio: float,
-    tolerance_m: float, max_iterations: int, out: np.ndarray,
+    tolerance_m: float, max_iterations: int, memory: np.ndarray, memory_pair: np.ndarray,
+    out: np.ndarray,
 ) -> int:
     """Advance the state (x, v, acc, p) by ``out.shape[0]`` Newmark steps (compiled hot loop).
 
     Args:
         x, v, acc: displacement, velocity and acceleration (n), updated in place.
         p: mesh coordinates U^T x (3), updated in place (the contact loop's start value).
-        a_x .. coefficients: NewmarkOperators fields.
+        a_state .. coefficients: NewmarkOperators fields.
         dt_s: time step (s).
         rigid_accel: rigid-body pinion angular acceleration at the end of each step (rad/s^2).
         n_cells: potential cells at the end of each step; the per-cell 2-D arrays below hold
@@ -236,6 +294,8 @@ def run_steps(
             gear encoder node].
         ratio: Z2 / Z1.
         tolerance_m, max_iterations: contact-loop convergence.
+        memory, memory_pair: per-cell start values of the Lundberg solves (contact_solve),
+            part of the state: keep them between calls.
         out: (steps, N_OUT) per-step outputs, filled.
 
     Returns:
@@ -246,7 +306,10 @@ def run_steps(
     a2 = coefficients[2]
     a3 = coefficients[3]
     max_cells = line.shape[1]
-    y = np.empty(n)
+    state = np.empty(3 * n)
+    state[:n] = x
+    state[n:2 * n] = v
+    state[2 * n:] = acc
     p_target = np.empty(3)
     g = np.zeros(3)
     w = np.zeros(max(max_cells, 1))
@@ -255,11 +318,9 @@ def run_steps(
     failures = 0
     for step in range(out.shape[0]):
         ra = rigid_accel[step]
+        y = np.dot(a_state, state)
         for i in range(n):
-            acc_i = y_force[i] + ra * y_inertial[i]
-            for j in range(n):
-                acc_i += a_x[i, j] * x[j] + a_v[i, j] * v[j] + a_a[i, j] * acc[j]
-            y[i] = acc_i
+            y[i] += y_force[i] + ra * y_inertial[i]
         for r in range(3):
             total = 0.0
             for i in range(n):
@@ -269,7 +330,7 @@ def run_steps(
         its = contact_solve(
             p, p_target, s, line[step], axial[step], length[step], compliance[step],
             separation[step], radius[step], nc, coefficient, offset, tolerance_m,
-            max_iterations, g, w, k,
+            max_iterations, g, w, k, pair[step], memory, memory_pair,
         )
         if its < 0:
             failures += 1
@@ -279,6 +340,9 @@ def run_steps(
             v[i] += dt_s * 0.5 * (acc[i] + acc_new)
             acc[i] = acc_new
             x[i] = x_new
+            state[i] = x_new
+            state[n + i] = v[i]
+            state[2 * n + i] = acc_new
         loaded = 0
         pairs = 0
         for c in range(nc):
@@ -364,10 +428,10 @@ def integrate_linear(
     for step in range(steps):
         out = np.empty((1, N_OUT))
         run_steps(
-            x, v, acc, p, ops.a_x, ops.a_v, ops.a_a, ops.y_force, ops.y_inertial, ops.z,
+            x, v, acc, p, ops.a_state, ops.y_force, ops.y_inertial, ops.z,
             ops.s, ops.u, ops.coefficients, dt_s, accel[step:step + 1], np.zeros(1, np.int64),
             empty, empty, empty, empty, empty, empty, np.zeros((1, 0), np.int64), 0.0, 0.0,
-            dofs, 1.0, 1e-12, 5, out,
+            dofs, 1.0, 1e-12, 5, np.zeros((3, 1)), np.full(1, -1, np.int64), out,
         )
         xs[step] = x
         vs[step] = v

@@ -22,7 +22,7 @@ from gear_twin_sim.dynamics.newmark import contact_solve
 from gear_twin_sim.dynamics.rig_model import RigModel
 from gear_twin_sim.mesh.model import MeshModel
 
-CONTACT_TOLERANCE_M = 1e-13
+CONTACT_TOLERANCE_M = 1e-10
 MAX_CONTACT_ITERATIONS = 60
 
 
@@ -158,7 +158,9 @@ class DynamicSystem:
                             history.line[step], history.axial[step], history.length[step],
                             history.compliance[step], history.separation[step],
                             history.radius[step], int(history.n_cells[step]), self.coefficient,
-                            self.offset, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, g, w, k)
+                            self.offset, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, g, w, k,
+                            history.pair[step], np.zeros((3, max(m, 1))),
+                            np.full(max(m, 1), -1, np.int64))
         if its < 0:
             raise SolverError(f'quasi-static contact did not converge at step {step}')
         return p, g, k, its

@@ -122,6 +122,11 @@ class TeNode(Node):
             self.counts['bad_messages'] += 1
             self.report(ERROR, f'{batch.encoder} edges rejected: {exc}')
             return
+        except Exception as exc:  # a core defect must not take the node down: say it, go on
+            self.counts['bad_messages'] += 1
+            self.report(ERROR, f'internal error on {batch.encoder} edges '
+                               f'{batch.first_index}..: {type(exc).__name__}: {exc}')
+            return
         if len(update.te):
             self.te_pub.publish(codecs.encode_te(update.te))
             self.counts['te_samples'] += len(update.te)

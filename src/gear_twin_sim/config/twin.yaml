@@ -12,6 +12,8 @@ twin_sim:
     duration_s: 0.0            # stop after this much simulated time, s (0 = run until stopped)
     batch_s: 0.01              # simulated time per published edge batch, s
     real_time: true            # pace to the wall clock; false = as fast as possible
+    min_subscribers: 1         # wait for te_node on both edge topics before the first step
+    wait_for_subscribers_s: 15.0
 te_node:
   ros__parameters:
     interpolation: linear      # gear-angle interpolation of Eq. 6: linear (paper) | cubic

@@ -29,6 +29,8 @@ def _graph(args: argparse.Namespace) -> int:
     if args.record:
         nodes.insert(0, RECORDER)
         overrides.setdefault(RECORDER.name, {})['output'] = str(args.record)
+        # te_node and the recorder both subscribe to the edges: wait for both
+        overrides.setdefault('twin_sim', {}).setdefault('min_subscribers', '2')
     run = GraphRun(nodes, args.params or default_params_file(), args.namespace, overrides,
                    log_dir=args.log_dir)
     run.start()

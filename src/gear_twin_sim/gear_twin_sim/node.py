@@ -1,0 +1,253 @@
+"""`twin_sim_node`: runs the dynamic model and the encoders, publishes what a rig would.
+
+A thin shell around ``gear_twin_sim.simulation.Simulation``: every ``batch_s`` of simulated time
+it advances the model and publishes both encoders' edge batches (raw timer counts), the
+decimated ground-truth TE and, latched, the rig configuration. Paced to the wall clock by
+default; as fast as possible with ``real_time:=false``. Whenever it runs behind the wall clock (or
+is not paced) it also publishes ``/clock`` with the simulated time, for ``use_sim_time`` nodes.
+Changing the operating point or scenario at runtime rebuilds the twin cleanly (edge streams
+restart at index 0) and republishes the config. Status ``gear_twin/twin_sim`` on /diagnostics:
+real-time factor, simulated time, edges published, rebuilds and errors.
+
+Parameters (ranges enforced; a rejected set_parameters leaves the node as it was):
+    load_stage (int, 4..10, default 7): FZG load stage (Table 2 pinion torque).
+    pinion_torque_nm (float, 0..5000, default 0): > 0 overrides the load stage's torque.
+    speed_hz (float, 0.5..100, default 30): pinion speed.
+    pit (str, default 'paper'): 'none', 'paper' or a pit TOML file.
+    encoder_imperfections (str, default ''): JSON object of EncoderImperfections fields.
+    seed (int, 0..2**31-1, default 0): scenario seed.
+    duration_s (float, 0..1e7, default 0): stop stepping after this simulated time (0: never).
+    batch_s (float, 0.001..1, default 0.01): simulated time per published batch.
+    real_time (bool, default true): pace to the wall clock.
+    min_subscribers (int, 0..100, default 0): wait until both edge topics have this many
+        subscribers before the first step (so nothing is published into the void).
+    wait_for_subscribers_s (float, default 10): longest such wait, s.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from gear_msgs_py import codecs, topics
+from gear_msgs_py.messages import DiagnosticStatusData
+from gear_msgs_py.ros_interop import declare, raw_publisher, run_node
+from gear_twin_sim.dynamics.errors import ModelError, SolverError
+from gear_twin_sim.simulation import Simulation, SimulationConfig
+
+STATUS_NAME = 'gear_twin/twin_sim'
+OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
+#: Parameters whose change rebuilds the twin.
+#: Wall time one timer tick may spend stepping when not paced, s (keeps the node responsive).
+FAST_TICK_S = 0.05
+SCENARIO_PARAMETERS = ('load_stage', 'pinion_torque_nm', 'speed_hz', 'pit',
+                       'encoder_imperfections', 'seed')
+
+
+def simulation_config(values: dict[str, object]) -> SimulationConfig:
+    """Build the simulation config from node parameter values.
+
+    Raises:
+        ValueError: a value the simulator cannot take (unknown pit file, bad JSON, ...).
+    """
+    pit = str(values['pit'])
+    if pit not in ('none', 'paper') and not Path(pit).is_file():
+        raise ValueError(f"pit must be 'none', 'paper' or an existing TOML file, got {pit!r}")
+    text = str(values['encoder_imperfections']).strip()
+    try:
+        imperfections = json.loads(text) if text else {}
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'encoder_imperfections is not JSON: {exc}') from None
+    if not isinstance(imperfections, dict):
+        raise ValueError('encoder_imperfections must be a JSON object')
+    torque = float(values['pinion_torque_nm'])
+    return SimulationConfig(
+        load_stage=None if torque > 0 else int(values['load_stage']),
+        pinion_torque_nm=torque if torque > 0 else None,
+        pinion_speed_hz=float(values['speed_hz']),
+        pit=pit,
+        seed=int(values['seed']),
+        encoder_imperfections=imperfections,
+    )
+
+
+class TwinSimNode(Node):
+    """Advance the twin in batches and publish config, edges and ground truth."""
+
+    def __init__(self) -> None:
+        super().__init__('twin_sim')
+        declare(self, 'load_stage', 7, 'FZG load stage', low=4, high=10)
+        declare(self, 'pinion_torque_nm', 0.0, 'pinion torque override, N m (0: stage)',
+                low=0.0, high=5000.0)
+        declare(self, 'speed_hz', 30.0, 'pinion speed, Hz', low=0.5, high=100.0)
+        declare(self, 'pit', 'paper', "pit scenario: none, paper or a TOML file")
+        declare(self, 'encoder_imperfections', '', 'JSON of EncoderImperfections fields')
+        declare(self, 'seed', 0, 'scenario seed', low=0, high=2**31 - 1)
+        self.duration_s = declare(self, 'duration_s', 0.0, 'simulated time to run, s (0: all)',
+                                  low=0.0, high=1e7)
+        self.batch_s = declare(self, 'batch_s', 0.01, 'simulated time per batch, s',
+                               low=0.001, high=1.0, read_only=True)
+        self.real_time = declare(self, 'real_time', True, 'pace to the wall clock')
+        self.min_subscribers = declare(self, 'min_subscribers', 0,
+                                       'edge subscribers to wait for before stepping', low=0,
+                                       high=100, read_only=True)
+        self.wait_s = declare(self, 'wait_for_subscribers_s', 10.0,
+                              'longest wait for those subscribers, s', low=0.0, high=600.0,
+                              read_only=True)
+        self.waiting_since: float | None = time.monotonic() if self.min_subscribers else None
+        self.config_pub = raw_publisher(self, topics.CONFIG)
+        self.edge_pubs = {name: raw_publisher(self, t) for name, t in topics.EDGE_TOPICS.items()}
+        self.true_te_pub = raw_publisher(self, topics.TRUE_TE)
+        self.clock_pub = raw_publisher(self, topics.CLOCK)
+        self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
+        self.sim: Simulation | None = None
+        self.hardware_id = 'gear_pair_unknown'
+        self.rebuilds = 0
+        self.edges_published = {'pinion': 0, 'gear': 0}
+        self.last_error = ''
+        self.build(simulation_config(self._scenario_values()))
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.rebuild_pending = False
+        self.timer = self.create_timer(self.batch_s, self.step)
+        self.create_timer(1.0, self.publish_status)
+
+    def _scenario_values(self, changes: dict[str, object] | None = None) -> dict[str, object]:
+        values = {name: self.get_parameter(name).value for name in SCENARIO_PARAMETERS}
+        values.update(changes or {})
+        return values
+
+    def build(self, config: SimulationConfig) -> None:
+        """(Re)build the twin and publish its configuration, latched."""
+        self.sim = Simulation(config)
+        self.wall_start = time.monotonic()
+        self.sim_start = self.sim.time_s
+        rig = self.sim.rig_config()
+        self.hardware_id = rig.hardware_id
+        self.config_pub.publish(codecs.encode_config(rig))
+        self.get_logger().info(f'twin ready: {config.pit} pit, {config.pinion_speed_hz} Hz, '
+                               f'{self.sim.system.pinion_torque_nm} N m, dt {self.sim.dt_s} s')
+
+    def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Accept a scenario change only if the simulator can take it; rebuild on the next tick."""
+        changes = {p.name: p.value for p in params if p.name in SCENARIO_PARAMETERS}
+        if changes:
+            try:
+                simulation_config(self._scenario_values(changes))
+            except (ValueError, ModelError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            self.rebuild_pending = True
+        for p in params:
+            if p.name == 'real_time':
+                self.real_time = bool(p.value)
+            if p.name == 'duration_s':
+                self.duration_s = float(p.value)
+        return SetParametersResult(successful=True)
+
+    def step(self) -> None:
+        """Advance one batch (or several when running as fast as possible) and publish it."""
+        if self.rebuild_pending:
+            self.rebuild_pending = False
+            self.rebuilds += 1
+            try:
+                self.build(simulation_config(self._scenario_values()))
+            except (ValueError, ModelError) as exc:
+                self.last_error = f'rebuild failed, twin stopped: {exc}'
+                self.get_logger().error(self.last_error)
+                self.sim = None
+                return
+        sim = self.sim
+        if sim is None or self._done() or self._waiting_for_subscribers():
+            return
+        if self.real_time:
+            if not self._ahead_of_wall_clock():
+                self.advance_and_publish(sim)
+            return
+        tick_end = time.monotonic() + FAST_TICK_S
+        while self.sim is not None and time.monotonic() < tick_end and not self._done():
+            self.advance_and_publish(self.sim)
+
+    def _waiting_for_subscribers(self) -> bool:
+        """True until every edge topic has min_subscribers subscribers (or the wait timed out)."""
+        if self.waiting_since is None:
+            return False
+        ready = all(p.get_subscription_count() >= self.min_subscribers
+                    for p in self.edge_pubs.values())
+        if not ready and time.monotonic() - self.waiting_since < self.wait_s:
+            return True
+        if not ready:
+            self.last_error = f'started without {self.min_subscribers} edge subscribers'
+            self.get_logger().warning(self.last_error)
+        self.waiting_since = None
+        self.wall_start = time.monotonic()
+        return False
+
+    def _done(self) -> bool:
+        return (self.sim is not None and self.duration_s > 0
+                and self.sim.time_s >= self.duration_s - 1e-12)
+
+    def advance_and_publish(self, sim: Simulation) -> None:
+        """Advance one batch and publish its edges, ground truth and (if needed) /clock."""
+        try:
+            chunk = sim.advance(self.batch_s)
+        except (ModelError, SolverError) as exc:
+            self.last_error = f'solver stopped: {exc}'
+            self.get_logger().error(self.last_error)
+            self.sim = None
+            return
+        for name, batch in chunk.edges.items():
+            self.edge_pubs[name].publish(codecs.encode_edges(batch))
+            self.edges_published[name] += len(batch)
+        if len(chunk.true_te):
+            self.true_te_pub.publish(codecs.encode_true_te(chunk.true_te))
+        if not self.real_time or self._behind_wall_clock():
+            self.clock_pub.publish(codecs.encode_clock(round(sim.time_s * 1e9)))
+
+    def _simulated_since_start(self) -> float:
+        assert self.sim is not None
+        return self.sim.time_s - self.sim_start
+
+    def _ahead_of_wall_clock(self) -> bool:
+        return self._simulated_since_start() > time.monotonic() - self.wall_start
+
+    def _behind_wall_clock(self) -> bool:
+        return self._simulated_since_start() < time.monotonic() - self.wall_start - self.batch_s
+
+    def publish_status(self) -> None:
+        """Real-time factor, simulated time, counts; ERROR after a failure."""
+        if self.sim is None:
+            level, message, values = ERROR, self.last_error or 'no twin', {}
+        else:
+            wall = max(time.monotonic() - self.wall_start, 1e-9)
+            rtf = self._simulated_since_start() / wall
+            done = self._done()
+            lagging = self.real_time and rtf < 0.95 and not done
+            level = WARN if lagging else OK
+            message = ('finished' if done else
+                       f'running behind real time (x{rtf:.2f}): /clock published' if lagging
+                       else 'running')
+            values = {'real_time_factor': f'{rtf:.3f}', 'simulated_s': f'{self.sim.time_s:.3f}',
+                      'time_step_s': str(self.sim.dt_s)}
+        values.update({f'{k}_edges': str(v) for k, v in self.edges_published.items()})
+        values['rebuilds'] = str(self.rebuilds)
+        status = DiagnosticStatusData(STATUS_NAME, level, message, self.hardware_id,
+                                      tuple(values.items()))
+        self.diag_pub.publish(codecs.encode_diagnostics([status],
+                                                        self.get_clock().now().nanoseconds))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``ros2 run gear_twin_sim twin_sim_node``."""
+    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
+        print(__doc__)
+        return 0
+    return run_node(TwinSimNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+
 from gear_msgs_py.messages import EdgeBatch, TrueTeBatch
 from gear_msgs_py.rig_config import (
     FZG_PINION_TORQUE_NM,
@@ -25,7 +26,6 @@ from gear_msgs_py.rig_config import (
     Scenario,
     Timer,
 )
-
 from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
 from gear_twin_sim.dynamics.errors import ModelError
@@ -65,6 +65,9 @@ class SimulationConfig:
         lundberg: False makes the cells linear (check cases only).
         rigid_structure: True makes shafts and bearings 1e4 x stiffer (check cases only).
         timer: the edge timer.
+        encoders: False skips the edge generation (check cases at very low speed, where the
+            mesh-mode ringing after a contact-count step can turn a shaft briefly backwards,
+            which a single-channel encoder model cannot represent).
     """
 
     load_stage: int | None = 7
@@ -80,6 +83,7 @@ class SimulationConfig:
     lundberg: bool = True
     rigid_structure: bool = False
     timer: Timer = Timer()
+    encoders: bool = True
 
     def torque_nm(self) -> float:
         """Return the pinion torque (N m) of the load stage or the explicit value.
@@ -101,7 +105,7 @@ class SimChunk:
     """Output of one `advance` call.
 
     Attributes:
-        edges: 'pinion' and 'gear' EdgeBatch of the chunk.
+        edges: 'pinion' and 'gear' EdgeBatch of the chunk (empty dict without encoders).
         true_te: decimated ground truth (time, rigid pinion angle, TE at the gear bodies).
         steps: per-step results of the chunk.
     """
@@ -227,12 +231,15 @@ class Simulation:
         while self.step_count < end_step:
             parts.append(self._run(min(CHUNK_STEPS, end_step - self.step_count)))
         steps = StepResults.concatenate(parts) if parts else self._empty()
-        edges = {
-            'pinion': self.encoders['pinion'].push(
-                steps.time_s, steps.pinion_encoder_angle_rad, steps.pinion_encoder_speed_rad_s),
-            'gear': self.encoders['gear'].push(
-                steps.time_s, steps.gear_encoder_angle_rad, steps.gear_encoder_speed_rad_s),
-        }
+        edges = {}
+        if self.config.encoders:
+            edges = {
+                'pinion': self.encoders['pinion'].push(
+                    steps.time_s, steps.pinion_encoder_angle_rad,
+                    steps.pinion_encoder_speed_rad_s),
+                'gear': self.encoders['gear'].push(
+                    steps.time_s, steps.gear_encoder_angle_rad, steps.gear_encoder_speed_rad_s),
+            }
         index = np.round(steps.time_s / self.dt_s).astype(np.int64)
         keep = index % self.config.true_te_decimation == 0
         true_te = TrueTeBatch(time_s=steps.time_s[keep], pinion_angle_rad=steps.pinion_angle_rad[

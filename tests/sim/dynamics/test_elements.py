@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy.linalg import eigh
+
 from gear_twin_sim.dynamics.assembly import Assembly
 from gear_twin_sim.dynamics.elements import (
     PSI,
@@ -19,7 +21,6 @@ from gear_twin_sim.dynamics.elements import (
     W,
 )
 from gear_twin_sim.dynamics.errors import ModelError
-from scipy.linalg import eigh
 
 STEEL = Material(2.1e11, 0.3, 7850.0)
 

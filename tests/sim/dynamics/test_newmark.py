@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from gear_twin_sim.dynamics.errors import SolverError
 from gear_twin_sim.dynamics.newmark import integrate_linear, newmark_coefficients
 

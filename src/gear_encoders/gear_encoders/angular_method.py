@@ -74,45 +74,52 @@ def linear_fraction(tp, g_ticks, g_lines, g_flags, j):
 
 
 @njit(cache=True, inline='always')
-def cubic_fraction(tp, g_ticks, g_lines, g_flags, j):
-    """Gear line count minus g_lines[j] at pinion count tp, 4-point Lagrange (beyond the paper).
+def cubic_weights(tp, g_ticks, g_lines, g_flags, j):
+    """4-point Lagrange weights of the gear edges j-1 .. j+2 at pinion count tp (beyond the paper).
 
     The cubic through the gear edges j-1 .. j+2 (values -1, 0, 1, 2 lines at their times)
     follows the curvature that linear interpolation flattens, which is what attenuates the
-    higher mesh harmonics. Returns (frac, valid): valid when the four edges are consecutive
-    lines and none is suspect.
+    higher mesh harmonics. Returns (w_m1, w_0, w_1, w_2, valid): valid when the four edges are
+    consecutive lines and none is suspect; the gear line count minus g_lines[j] is
+    -w_m1 + w_1 + 2 w_2.
     """
     t0 = g_ticks[j]
     x = float(tp - t0)
     xm = float(g_ticks[j - 1] - t0)
     x1 = float(g_ticks[j + 1] - t0)
     x2 = float(g_ticks[j + 2] - t0)
-    lm = x * (x - x1) * (x - x2) / (xm * (xm - x1) * (xm - x2))
-    l1 = x * (x - xm) * (x - x2) / (x1 * (x1 - xm) * (x1 - x2))
-    l2 = x * (x - xm) * (x - x1) / (x2 * (x2 - xm) * (x2 - x1))
-    frac = -lm + l1 + 2.0 * l2
+    wm = x * (x - x1) * (x - x2) / (xm * (xm - x1) * (xm - x2))
+    w0 = (x - xm) * (x - x1) * (x - x2) / (-xm * -x1 * -x2)
+    w1 = x * (x - xm) * (x - x2) / (x1 * (x1 - xm) * (x1 - x2))
+    w2 = x * (x - xm) * (x - x1) / (x2 * (x2 - xm) * (x2 - x1))
     flags = g_flags[j - 1] | g_flags[j] | g_flags[j + 1] | g_flags[j + 2]
     valid = (g_lines[j + 2] - g_lines[j - 1] == 3) and (flags & FLAG_SUSPECT) == 0
-    return frac, valid
+    return wm, w0, w1, w2, valid
 
 
 @njit(cache=True)
 def sample_pinion_edges(p_ticks, p_lines, p_flags, g_ticks, g_lines, g_flags, cubic, a, b,
-                        rad_per_unit, first_tick, frequency_hz, reference, reference_frac,
+                        rad_per_unit, first_tick, frequency_hz, reference, reference_q,
+                        calibrated, p_error, p_phase, g_error, g_phase,
                         out_index, out_time, out_te, out_excluded):
     """Evaluate Eq. 6 at every pinion edge whose gear neighbourhood is known.
 
     Pinion edge i at count tp: j is the last gear edge at or before tp; the sample needs gear
     edges j .. j+1 (linear) or j-1 .. j+2 (cubic). Samples run in order and stop at the first
     one whose later gear edges have not arrived; a sample missing an earlier gear edge (stream
-    start) or with an invalid neighbourhood or a suspect pinion edge is excluded. The first valid
-    sample ever fixes the offset: reference = [set, units0], reference_frac = [frac0].
+    start) or with an invalid neighbourhood or a suspect pinion edge is excluded.
+    In line units TE = (i b - a g_j) - q, q = a frac - b eps1(i), where frac is the gear
+    line count past g_j (calibrated: each gear line at its learnt position, eps in lines,
+    line l of the stream being line (l + phase) mod N of the calibration). The first valid
+    sample ever fixes the offset: reference = [set, units0], reference_q = [q0].
 
     Returns (samples consumed, valid samples written, excluded written, j of the last consumed).
     """
     behind = 1 if cubic else 0
     ahead = 2 if cubic else 1
     ng = g_ticks.size
+    n1 = p_error.size
+    n2 = g_error.size
     j = -1
     n_valid = 0
     n_excluded = 0
@@ -128,24 +135,34 @@ def sample_pinion_edges(p_ticks, p_lines, p_flags, g_ticks, g_lines, g_flags, cu
         j_last = j
         valid = False
         frac = 0.0
-        if j >= behind:
-            if cubic:
-                frac, valid = cubic_fraction(tp, g_ticks, g_lines, g_flags, j)
-            else:
-                frac, valid = linear_fraction(tp, g_ticks, g_lines, g_flags, j)
+        if j >= behind and cubic:
+            wm, w0, w1, w2, valid = cubic_weights(tp, g_ticks, g_lines, g_flags, j)
+            frac = -wm + w1 + 2.0 * w2
+            if calibrated:
+                frac += (wm * g_error[(g_lines[j - 1] + g_phase) % n2]
+                         + w0 * g_error[(g_lines[j] + g_phase) % n2]
+                         + w1 * g_error[(g_lines[j + 1] + g_phase) % n2]
+                         + w2 * g_error[(g_lines[j + 2] + g_phase) % n2])
+        elif j >= behind:
+            frac, valid = linear_fraction(tp, g_ticks, g_lines, g_flags, j)
+            if calibrated:
+                frac += ((1.0 - frac) * g_error[(g_lines[j] + g_phase) % n2]
+                         + frac * g_error[(g_lines[j + 1] + g_phase) % n2])
         valid = valid and (p_flags[i] & FLAG_SUSPECT) == 0
         if not valid:
             out_excluded[n_excluded] = p_lines[i]
             n_excluded += 1
             continue
         units = p_lines[i] * b - a * g_lines[j]
+        q = a * frac
+        if calibrated:
+            q -= b * p_error[(p_lines[i] + p_phase) % n1]
         if reference[0] == 0:
             reference[0] = 1
             reference[1] = units
-            reference_frac[0] = frac
+            reference_q[0] = q
         out_index[n_valid] = p_lines[i]
         out_time[n_valid] = (tp - first_tick) / frequency_hz
-        offset_free = float(units - reference[1]) - a * (frac - reference_frac[0])
-        out_te[n_valid] = offset_free * rad_per_unit
+        out_te[n_valid] = (float(units - reference[1]) - (q - reference_q[0])) * rad_per_unit
         n_valid += 1
     return consumed, n_valid, n_excluded, j_last

@@ -16,6 +16,7 @@ from gear_encoders.stream import StreamingReconstructor
 from gear_msgs_py.messages import TeBatch
 
 if TYPE_CHECKING:
+    from gear_encoders.calibration import EncoderCalibration
     from gear_encoders.edge_checks import EdgeEvent
     from gear_msgs_py.messages import EdgeBatch
     from gear_msgs_py.rig_config import RigConfig
@@ -65,6 +66,7 @@ def reconstruct(
     gear: EdgeBatch | Sequence[EdgeBatch],
     config: RigConfig,
     interpolation: str = 'linear',
+    calibration: EncoderCalibration | None = None,
 ) -> TeResult:
     """TE of a whole record by the angular method (Eq. 6).
 
@@ -74,6 +76,7 @@ def reconstruct(
         gear: the gear edge stream, likewise.
         config: rig configuration (tooth numbers, encoders, timer).
         interpolation: 'linear' (the paper) or 'cubic' gear-angle interpolation.
+        calibration: learnt per-line encoder errors to correct (None: nominal lines).
 
     Returns:
         The TE samples, events and withheld samples.
@@ -81,7 +84,7 @@ def reconstruct(
     Raises:
         EncoderDataError: batches of the wrong encoder or counter width, or out of order.
     """
-    stream = StreamingReconstructor(config, interpolation=interpolation)
+    stream = StreamingReconstructor(config, interpolation=interpolation, calibration=calibration)
     updates = [stream.push_pinion(batch) for batch in _as_list(pinion)]
     updates += [stream.push_gear(batch) for batch in _as_list(gear)]
     return TeResult(

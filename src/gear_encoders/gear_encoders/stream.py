@@ -26,6 +26,8 @@ from gear_msgs_py.messages import TeBatch
 
 if TYPE_CHECKING:
     from gear_msgs_py.messages import EdgeBatch
+
+    from gear_encoders.calibration import EncoderCalibration
     from gear_msgs_py.rig_config import Encoder, RigConfig
 
 
@@ -76,16 +78,23 @@ def _empty_te() -> TeBatch:
 class StreamingReconstructor:
     """Incremental angular-method TE (Eq. 6) from the pinion and gear edge streams."""
 
-    def __init__(self, config: RigConfig, interpolation: str = 'linear') -> None:
+    def __init__(
+        self,
+        config: RigConfig,
+        interpolation: str = 'linear',
+        calibration: EncoderCalibration | None = None,
+    ) -> None:
         """Prepare both stream cleaners and the Eq. 6 constants.
 
         Args:
             config: rig configuration (tooth numbers, encoders, timer).
             interpolation: 'linear' (the paper) or 'cubic' (4-point, beyond the paper) for the
                 gear angle at pinion edge times.
+            calibration: learnt per-line encoder errors to correct (None: nominal lines).
 
         Raises:
-            EncoderDataError: unknown interpolation, or the configuration lacks an encoder.
+            EncoderDataError: unknown interpolation, the configuration lacks an encoder, or the
+                calibration's line counts differ from the encoders'.
         """
         if interpolation not in INTERPOLATIONS:
             raise EncoderDataError(
@@ -99,6 +108,7 @@ class StreamingReconstructor:
         self.ratio = LineRatio.of(pair.pinion_teeth, pair.gear_teeth,
                                   self.pinion_encoder.pulses_per_rev,
                                   self.gear_encoder.pulses_per_rev)
+        self._set_calibration(calibration)
         bits = int(config.timer.counter_bits)
         self._bits = bits
         self._frequency_hz = float(config.timer.frequency_hz)
@@ -113,7 +123,28 @@ class StreamingReconstructor:
         self._p_lines = np.empty(0, np.int64)
         self._p_flags = np.empty(0, np.uint8)
         self._reference = np.zeros(2, np.int64)  # [set, te_units of the first valid sample]
-        self._reference_frac = np.zeros(1)  # gear fraction of the first valid sample
+        self._reference_q = np.zeros(1)  # fractional part q of the first valid sample
+
+    def _set_calibration(self, calibration: EncoderCalibration | None) -> None:
+        """Turn learnt line errors (rad) into the kernel's line-unit tables."""
+        self.calibration = calibration
+        if calibration is None:
+            self._p_error = self._g_error = np.zeros(1)
+            self._p_phase = self._g_phase = 0
+            return
+        tables = []
+        for errors, encoder in ((calibration.pinion, self.pinion_encoder),
+                                (calibration.gear, self.gear_encoder)):
+            lines = int(encoder.pulses_per_rev)
+            if errors.errors_rad.size != lines:
+                raise EncoderDataError(
+                    f'calibration of encoder {errors.encoder!r} has {errors.errors_rad.size} '
+                    f'lines, the {encoder.shaft} encoder has {lines}.'
+                )
+            tables.append(np.ascontiguousarray(errors.errors_rad * lines / (2 * np.pi)))
+        self._p_error, self._g_error = tables
+        self._p_phase = int(calibration.pinion_phase) % self._p_error.size
+        self._g_phase = int(calibration.gear_phase) % self._g_error.size
 
     def push_pinion(self, batch: EdgeBatch) -> StreamUpdate:
         """Take the next pinion EdgeBatch.
@@ -190,7 +221,9 @@ class StreamingReconstructor:
             self._p_ticks, self._p_lines, self._p_flags, self._g_ticks, self._g_lines,
             self._g_flags, self.interpolation == CUBIC, self.ratio.a, self.ratio.b,
             self.ratio.rad_per_unit, self._pinion.first_raw, self._frequency_hz,
-            self._reference, self._reference_frac, index, time_s, te, excluded,
+            self._reference, self._reference_q, self.calibration is not None,
+            self._p_error, self._p_phase, self._g_error, self._g_phase,
+            index, time_s, te, excluded,
         )
         if consumed == 0:
             return StreamUpdate(_empty_te(), events)

@@ -4,6 +4,8 @@ Commands:
     gear-bag info BAG [--json]          topics, types, QoS, counts, duration, config summary
     gear-bag recover BAG [OUT] [--json] rebuild a complete bag from a killed recorder's MCAP
     gear-bag echo BAG TOPIC [-n N]      decoded messages of one topic, one JSON line each
+    gear-bag import-log --rig RIG.json --pinion FILE --gear FILE [--format csv|u32] OUT
+                                        measured encoder logs -> contract bag
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from gear_msgs_py import codecs
 from gear_msgs_py.bag import read_messages, recover_bag
 from gear_msgs_py.errors import ContractError
+from gear_msgs_py.log_import import FORMATS, import_log
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -113,6 +116,14 @@ def _echo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _import_log(args: argparse.Namespace) -> int:
+    report = import_log(args.rig, args.pinion, args.gear, args.out, args.format)
+    result = {'bag': str(report.bag), 'edges': report.edges, 'duration_s': report.duration_s}
+    print(json.dumps(result) if args.json else
+          f"wrote {report.bag}: {report.edges} edges over {report.duration_s:.3f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the gear-bag argument parser."""
     parser = argparse.ArgumentParser(prog='gear-bag', description=__doc__.split('\n')[0])
@@ -131,6 +142,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('topic')
     p.add_argument('-n', type=int, default=0, help='stop after N messages (0: all)')
     p.set_defaults(func=_echo)
+    p = sub.add_parser('import-log', help='measured encoder logs -> contract bag')
+    p.add_argument('--rig', type=Path, required=True, help='rig config JSON (schema v1)')
+    p.add_argument('--pinion', type=Path, required=True, help='pinion channel file')
+    p.add_argument('--gear', type=Path, required=True, help='gear channel file')
+    p.add_argument('--format', choices=FORMATS, default='csv')
+    p.add_argument('out', type=Path)
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_import_log)
     return parser
 
 

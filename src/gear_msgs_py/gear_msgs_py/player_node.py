@@ -12,7 +12,8 @@ Parameters:
     start_offset_s (float): skip this much of the recording, s (default 0).
     topics (str[]): topics to play (default: all of the bag's).
     wait_for_subscribers_s (float): before playing, wait up to this long until every played
-        non-latched topic has a subscriber (default 0: do not wait).
+        non-latched topic has ``min_subscribers`` subscribers (default 0: do not wait).
+    min_subscribers (int): see above (default 1).
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ class PlayerNode(Node):
         self.wait_s = declare(self, 'wait_for_subscribers_s', 0.0,
                               'wait for subscribers before playing, s', low=0.0, high=600.0,
                               read_only=True)
+        self.min_subscribers = declare(self, 'min_subscribers', 1,
+                                       'subscribers each topic needs before playing', low=1,
+                                       high=100, read_only=True)
         if not bag:
             raise ValueError('player: parameter bag is required (-p bag:=PATH)')
         self.wanted = {w.lstrip('/') for w in wanted if w}
@@ -77,7 +81,8 @@ class PlayerNode(Node):
             if not next(m for m in self.messages if m.topic == t).qos.latched
         ]
         while pending and time.monotonic() < deadline:
-            pending = [(t, p) for t, p in pending if p.get_subscription_count() == 0]
+            pending = [(t, p) for t, p in pending
+                       if p.get_subscription_count() < self.min_subscribers]
             time.sleep(0.05)
         if pending:
             self.get_logger().warning(f'playing without subscribers on {[t for t, _ in pending]}')

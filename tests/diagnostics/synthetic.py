@@ -29,26 +29,29 @@ def mesh_te(edge_index: np.ndarray, amplitudes=MESH_AMPLITUDES, phases=MESH_PHAS
     return np.cos(np.outer(theta, k * Z1) + phases) @ amplitudes
 
 
-def pinion_pulse_samples(tooth: int, start: float = 0.35, width: float = 0.3) -> tuple[int, int]:
+# Tooth k of a wheel is at the pitch point when that shaft is at k x 2 pi / Z (simulator's
+# numbering); a defect step starts ``start`` pitches after that angle (negative: before).
+DEFECT_START, DEFECT_WIDTH = -0.15, 0.3
+
+
+def pinion_pulse_samples(tooth: int, start=DEFECT_START, width=DEFECT_WIDTH) -> tuple[int, int]:
     """First sample (mod N1) and length of a pulse on pinion tooth ``tooth`` (pitch fractions)."""
     pitch = N1 / Z1
-    return round((tooth + start) * pitch), round(width * pitch)
+    return round((tooth + start) * pitch) % N1, round(width * pitch)
 
 
-def pinion_tooth_defect(edge_index, tooth, depth, start=0.35, width=0.3) -> np.ndarray:
+def pinion_tooth_defect(edge_index, tooth, depth, start=DEFECT_START, width=DEFECT_WIDTH):
     """TE step of ``depth`` rad during part of one pinion tooth's mesh, once per pinion rev."""
     n0, length = pinion_pulse_samples(tooth, start, width)
-    position = np.mod(edge_index, N1)
-    return np.where((position >= n0) & (position < n0 + length), depth, 0.0)
+    return np.where(np.mod(edge_index - n0, N1) < length, depth, 0.0)
 
 
-def gear_tooth_defect(edge_index, tooth, depth, start=0.35, width=0.3) -> np.ndarray:
+def gear_tooth_defect(edge_index, tooth, depth, start=DEFECT_START, width=DEFECT_WIDTH):
     """TE step during part of one gear tooth's mesh, once per gear revolution."""
     per_gear_rev = N1 * Z2 // Z1  # pinion edges per gear revolution
     pitch = per_gear_rev / Z2
-    n0, length = round((tooth + start) * pitch), round(width * pitch)
-    position = np.mod(edge_index, per_gear_rev)
-    return np.where((position >= n0) & (position < n0 + length), depth, 0.0)
+    n0, length = round((tooth + start) * pitch) % per_gear_rev, round(width * pitch)
+    return np.where(np.mod(edge_index - n0, per_gear_rev) < length, depth, 0.0)
 
 
 def pulse_line(order_bins: np.ndarray, n0: int, length: int, period: int, depth: float):

@@ -50,15 +50,33 @@ def test_both_esd_variants_equal_their_closed_form_values_within_one_percent(dep
 
 
 def test_fixed_grid_mean_esd_rises_monotonically_with_defect_depth():
-    values = [analyse(depth).mean_esd for depth in (0.0, 2e-5, 5e-5, 1e-4, 2e-4, 4e-4)]
+    # Band mesh harmonics removed, so the defect's own lines at 4-6 Fm cannot beat against
+    # them: every line of the band then grows with the depth, and so must the mean.
+    amplitudes = MESH_AMPLITUDES.copy()
+    amplitudes[3:6] = 0.0
+    e = edges(30)
+    values = []
+    for depth in (0.0, 2e-5, 5e-5, 1e-4, 2e-4, 4e-4):
+        te = mesh_te(e, amplitudes) + pinion_tooth_defect(e, TOOTH, depth)
+        values.append(analyze_te(batch(te, e), CONFIG).mean_esd)
+    assert values[0] < 1e-20  # rounding only
     assert all(b > a for a, b in itertools.pairwise(values))
+
+
+def test_defect_lines_on_the_mesh_harmonics_add_as_complex_numbers_and_can_lower_the_esd():
+    # The step's per-tooth mean lands on k Fm in antiphase with these mesh harmonics: the
+    # band energy falls by more than the sidebands add (closed form), as the ESD reports.
+    clean, pitted = analyse(0.0), analyse(1e-4)
+    lines = closed_form_lines(1e-4)
+    expected = np.sum(lines[4 * Z1 - 1 : 6 * Z1] ** 2) / 97
+    assert expected < clean.mean_esd_abs
+    assert pitted.mean_esd_abs == pytest.approx(expected, rel=1e-2)
 
 
 def test_peak_mean_esd_falls_when_small_sidebands_appear_in_a_clean_band():
     # Eq. 7 taken literally: N jumps from 3 harmonics to 33 lines, the sum barely moves.
     clean, pitted = analyse(0.0), analyse(3e-5)
     assert len(clean.esd_peaks) == 3 and len(pitted.esd_peaks) == 33
-    assert pitted.mean_esd > clean.mean_esd
     assert pitted.mean_esd_peaks < 0.2 * clean.mean_esd_peaks
 
 

@@ -84,13 +84,13 @@ def test_fault_location_extent_matches_the_defect_and_severity_grows_with_pit_si
     e = edges(30)
     results = {}
     for depth, width in [(5e-5, 0.3), (1e-4, 0.3), (1e-4, 0.5)]:
-        te = mesh_te(e) + pinion_tooth_defect(e, 11, depth, start=0.25, width=width)
+        te = mesh_te(e) + pinion_tooth_defect(e, 11, depth, start=-0.2, width=width)
         results[depth, width] = analyze_te(batch(te, e), CONFIG).location
     pitch_rad = 2 * np.pi / Z1
     for (_, width), loc in results.items():
         assert loc.tooth == 11
         assert loc.extent_rad == pytest.approx(width * pitch_rad, abs=0.2 * pitch_rad)
-        centre = (11.25 + width / 2) * pitch_rad
+        centre = (11 - 0.2 + width / 2) * pitch_rad
         assert loc.centre_rad == pytest.approx(centre, abs=0.05 * pitch_rad)
     assert results[5e-5, 0.3].severity_m < results[1e-4, 0.3].severity_m
     assert results[1e-4, 0.3].severity_m == pytest.approx(
@@ -104,7 +104,7 @@ def test_gear_defect_is_located_on_the_gear_in_its_own_tooth_numbering():
     te = mesh_te(e) + gear_tooth_defect(e, 17, 1e-4)
     loc = analyze_te(batch(te, e), CONFIG).location
     assert (loc.wheel, loc.tooth) == ('gear', 17)
-    assert loc.centre_rad == pytest.approx((17 + 0.5) * 2 * np.pi / Z2, abs=0.05 * 2 * np.pi / Z2)
+    assert loc.centre_rad == pytest.approx(17 * 2 * np.pi / Z2, abs=0.05 * 2 * np.pi / Z2)
 
 
 def test_demodulation_recovers_amplitude_and_phase_modulation_of_a_harmonic():

@@ -11,17 +11,20 @@ and the grid variant also from absolute amplitudes in rad (``mean_esd_abs``, rad
 not move when the spectrum maximum does.
 
 Verdict ("fault" or "healthy"): fault when either
-- the band's sideband energy ratio (energy of the peaks off the mesh harmonics over the energy
-  of the mesh harmonics in the band) is >= SIDEBAND_RATIO_THRESHOLD (1e-4, i.e. sidebands at
-  -40 dB of the harmonics). With a healthy baseline the peaks are searched in the record's
-  excess over the baseline, so lines that encoder graduation errors or eccentricity put on the
-  fault's grid cancel; without one, such encoders raise false alarms: baseline them.
+- the band's sideband energy ratio (energy of the peaks off the mesh harmonics and off their
+  aliases, see ``mesh_alias_step``, over the energy of the mesh harmonics in the band) is
+  >= SIDEBAND_RATIO_THRESHOLD (1e-4, i.e. sidebands at -40 dB of the harmonics). With a
+  healthy baseline the peaks are searched in the record's excess over the baseline, so lines
+  that encoder graduation errors or eccentricity put on the fault's grid cancel; without one,
+  such encoders raise false alarms: baseline them.
 - or, with a baseline, mean_esd_abs / baseline's >= ESD_RATIO_THRESHOLD (1.5, the paper's
   Fig. 14 criterion). The mesh harmonics dominate the band's energy, so this ratio moves only
   for defects whose sidebands rival the harmonics; the sideband ratio is the sensitive test.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -72,11 +75,27 @@ def mean_esd_of_peaks(peaks: Peaks, normaliser: float = 1.0) -> float:
     return float(np.mean((peaks.amplitude / normaliser) ** 2))
 
 
+def mesh_alias_step(pinion_teeth: int, pinion_pulses_per_rev: int) -> int:
+    """Order spacing of the aliases of high mesh harmonics, gcd(N1, Z1); 0 if they cover all.
+
+    TE is sampled N1 times per pinion revolution, so a mesh harmonic k Z1 above the Nyquist
+    order N1 / 2 folds to |j N1 - k Z1|: orders that are multiples of gcd(N1, Z1) (4 for
+    2500 lines and 16 teeth). The sharp kinks of a quasi-static TE put visible lines there
+    (3 per harmonic interval for 16 / 2500) on a healthy gear. When gcd = 1 they can fall on
+    any order and cannot be told from sidebands: 0 is returned.
+    """
+    step = math.gcd(int(pinion_teeth), int(pinion_pulses_per_rev))
+    return step if step > 1 else 0
+
+
 def sideband_energy_ratio(
     peaks: Peaks, native_amplitude: np.ndarray, record_revs: float, pinion_teeth: int,
-    band_orders: tuple[float, float],
+    band_orders: tuple[float, float], alias_step: int = 0,
 ) -> float:
-    """Energy of the band's peaks off the mesh harmonics over the energy of the harmonics.
+    """Energy of the band's sideband peaks over the energy of its mesh harmonics.
+
+    Peaks on the mesh harmonics and, when ``alias_step`` > 0, on integer orders that are
+    multiples of it (aliased mesh harmonics, see ``mesh_alias_step``) do not count as sidebands.
 
     Args:
         peaks: peaks found in the band (of the record's spectrum, or of its excess over a
@@ -85,8 +104,12 @@ def sideband_energy_ratio(
         record_revs: R.
         pinion_teeth: Z1.
         band_orders: the band, pinion orders.
+        alias_step: gcd(N1, Z1) from ``mesh_alias_step``, 0 to keep every peak.
     """
     on_mesh = np.isclose(peaks.order / pinion_teeth, np.rint(peaks.order / pinion_teeth))
+    if alias_step:
+        on_alias = np.isclose(peaks.order / alias_step, np.rint(peaks.order / alias_step))
+        on_mesh = on_mesh | on_alias
     side = float(np.sum(peaks.amplitude[~on_mesh] ** 2))
     first = int(np.ceil(band_orders[0] / pinion_teeth - 1e-9))
     last = int(np.floor(band_orders[1] / pinion_teeth + 1e-9))

@@ -3,10 +3,13 @@
 The residual of a wheel's TSA keeps what happens once per revolution of that wheel but is not
 common to all its teeth. Its energy r^2, smoothed over a quarter of a tooth pitch, peaks where
 the damaged tooth meshes. The angular extent is the contiguous arc around that peak where the
-smoothed energy stays above half its maximum; the tooth index counts pitches from the encoder's
-zero (tooth k meshes over shaft angles [k, k + 1) x 2 pi / Z). The severity is the residual's
-peak-to-peak over that arc on the pinion base circle, in m: it grows with pit depth and width.
-The localisation is peak / mean smoothed energy: Z-ish for an isolated tooth, about 1 for none.
+smoothed energy stays above half its maximum. Tooth k is the one at the pitch point when the
+shaft is at k x 2 pi / Z from the encoder zero (the simulator's numbering: at angle 0 pinion
+tooth 0 and gear tooth 0 touch at the pitch point; teeth numbered in the order they enter the
+mesh); the arc is given to the tooth whose pitch-point angle is nearest its centre. The
+severity is the residual's peak-to-peak over that arc on the pinion base circle, in m: it
+grows with pit depth and width. The localisation is peak / mean smoothed energy: large (tens)
+for an isolated tooth, a few for none.
 """
 
 from __future__ import annotations
@@ -70,7 +73,7 @@ def locate_fault(signals: SynchronousSignals, pinion_base_radius_m: float) -> Fa
     arc = (np.arange(first, last + 1) - (n // 2 - peak_at)) % n
     centre_index = (0.5 * (first + last) - (n // 2 - peak_at)) % n
     centre_rad = 2.0 * np.pi * centre_index / n
-    tooth = int(np.floor(centre_index / pitch)) % signals.teeth
+    tooth = int(np.rint(centre_index / pitch)) % signals.teeth
     return FaultLocation(
         wheel=signals.wheel,
         tooth=tooth,

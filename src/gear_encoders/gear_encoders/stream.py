@@ -25,9 +25,8 @@ from gear_encoders.errors import EncoderDataError
 from gear_msgs_py.messages import TeBatch
 
 if TYPE_CHECKING:
-    from gear_msgs_py.messages import EdgeBatch
-
     from gear_encoders.calibration import EncoderCalibration
+    from gear_msgs_py.messages import EdgeBatch
     from gear_msgs_py.rig_config import Encoder, RigConfig
 
 

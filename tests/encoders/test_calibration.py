@@ -1,0 +1,80 @@
+"""Per-line encoder calibration by synchronous averaging: learnt errors, line phase, TE gain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gear_twin_sim.encoder_imperfections import EncoderImperfections
+from gear_twin_sim.encoder_model import EncoderModel
+from te_analytic import CONFIG, RB1, Harmonics, analytic_run, tick_bound_rad
+
+from gear_encoders.calibration import (
+    EncoderCalibration,
+    learn_line_errors,
+    line_phase,
+    without_orders,
+)
+from gear_encoders.errors import CalibrationError
+from gear_encoders.reconstruct import reconstruct
+
+DISK = EncoderImperfections(graduation_error_rms_rad=2e-5, eccentricity_rad=5e-5,
+                            eccentricity_phase_rad=0.4)
+DISKS = {'pinion': DISK, 'gear': DISK}
+TE = Harmonics(480.0, tuple(a * 1e-6 / RB1 for a in (3.0, 1.0, 0.5)), (0.0, 1.0, 2.0))
+
+
+def _first_line(theta0: float) -> int:
+    return int(np.floor(theta0 * 2500 / (2 * np.pi))) + 1
+
+
+def _learn(run):
+    return [learn_line_errors([getattr(run, name)], name, 2500, teeth, 32)
+            for name, teeth in (('pinion', 16), ('gear', 24))]
+
+
+@pytest.fixture(scope='module')
+def healthy():
+    return analytic_run(30.0, 0.4, TE, dt_s=4e-6, imperfections=DISKS, seed=3)
+
+
+def test_learnt_line_errors_match_the_disk_errors_outside_the_mesh_orders(healthy):
+    pinion, gear = _learn(healthy)
+    assert pinion.revolutions >= 10 and gear.revolutions >= 6
+    for learnt, name, teeth, theta0 in ((pinion, 'pinion', 16, 0.3), (gear, 'gear', 24, 0.1)):
+        model = EncoderModel(CONFIG.encoder(name), CONFIG.timer, DISK, seed=3)
+        lines = _first_line(theta0) + np.arange(2500)
+        injected = model.line_angles(lines) - lines * 2 * np.pi / 2500
+        expected = without_orders(injected - injected.mean(), teeth)
+        residual = learnt.errors_rad - expected
+        assert np.sqrt(np.mean(residual**2)) <= 0.1 * np.sqrt(np.mean(expected**2))
+
+
+def test_line_phase_finds_where_a_new_stream_starts_on_the_disk(healthy):
+    pinion, gear = _learn(healthy)
+    later = analytic_run(30.0, 0.3, TE, dt_s=4e-6, theta1_0=1.7, theta2_0=2.9,
+                         imperfections=DISKS, seed=3)
+    assert line_phase(pinion, [later.pinion], 32) == _first_line(1.7) - _first_line(0.3)
+    assert line_phase(gear, [later.gear], 32) == _first_line(2.9) - _first_line(0.1)
+
+
+def test_calibration_removes_most_of_the_encoder_error_from_the_te(healthy):
+    pinion, gear = _learn(healthy)
+    later = analytic_run(30.0, 0.3, TE, dt_s=4e-6, theta1_0=1.7, theta2_0=2.9,
+                         imperfections=DISKS, seed=3)
+    calibration = EncoderCalibration(pinion, gear, line_phase(pinion, [later.pinion], 32),
+                                     line_phase(gear, [later.gear], 32))
+
+    def error_rms(result):
+        error = result.te_rad - later.te.value(later.pinion_edge_times(result.edge_index))
+        return np.sqrt(np.mean((error - error.mean()) ** 2))
+
+    raw = error_rms(reconstruct(later.pinion, later.gear, CONFIG))
+    corrected = error_rms(reconstruct(later.pinion, later.gear, CONFIG, calibration=calibration))
+    assert raw >= 10 * tick_bound_rad(30.0)  # the encoder errors dominate quantisation
+    assert corrected <= raw / 5
+
+
+def test_a_too_short_run_cannot_calibrate():
+    run = analytic_run(30.0, 0.05)
+    with pytest.raises(CalibrationError, match='complete revolutions'):
+        learn_line_errors([run.pinion], 'pinion', 2500, 16, 32)

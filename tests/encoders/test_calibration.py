@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from gear_twin_sim.encoder_imperfections import EncoderImperfections
-from gear_twin_sim.encoder_model import EncoderModel
 from te_analytic import CONFIG, RB1, Harmonics, analytic_run, tick_bound_rad
 
 from gear_encoders.calibration import (
@@ -16,6 +14,8 @@ from gear_encoders.calibration import (
 )
 from gear_encoders.errors import CalibrationError
 from gear_encoders.reconstruct import reconstruct
+from gear_twin_sim.encoder_imperfections import EncoderImperfections
+from gear_twin_sim.encoder_model import EncoderModel
 
 DISK = EncoderImperfections(graduation_error_rms_rad=2e-5, eccentricity_rad=5e-5,
                             eccentricity_phase_rad=0.4)

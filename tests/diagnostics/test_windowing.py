@@ -63,3 +63,18 @@ def test_window_of_revolutions_that_are_not_whole_hunting_periods_is_refused():
 def test_edge_index_going_backwards_is_refused():
     with pytest.raises(RecordError, match='increase strictly'):
         gap_free_runs(np.array([0, 1, 2, 2, 3]))
+
+
+def test_baseline_of_another_rig_is_refused():
+    from dataclasses import replace
+
+    from gear_diagnostics.errors import BaselineError
+
+    e = edges(9)
+    baseline = analyze_te(batch(mesh_te(e), e), CONFIG)
+    finer = tuple(replace(enc, pulses_per_rev=5000) for enc in CONFIG.encoders)
+    other = replace(CONFIG, encoders=finer)
+    e2 = np.arange(9 * 5000)
+    te = batch(np.zeros(e2.size), e2)
+    with pytest.raises(BaselineError, match='another rig'):
+        analyze_te(te, other, baseline=baseline)

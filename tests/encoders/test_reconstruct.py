@@ -18,7 +18,9 @@ def _error_rad(run, result) -> np.ndarray:
     return error - error.mean()
 
 
-@pytest.mark.parametrize('pinion_hz', [10.0, 23.7, 30.0, 41.3, 50.0])
+# Exactly 10, 30 and 50 Hz give whole or periodic tick counts per line (a nearly constant
+# pattern); the nearby speeds make the timer phase drift through all values.
+@pytest.mark.parametrize('pinion_hz', [10.0, 10.0013, 23.7, 30.0, 30.0017, 41.3, 50.0, 50.0023])
 def test_quantisation_error_stays_within_the_tick_bound(pinion_hz: float) -> None:
     tiny = 1e-5 * 1e-6 / RB1  # TE amplitude below 1e-5 um
     te = Harmonics(16 * pinion_hz, (tiny, tiny), (0.2, 1.0))

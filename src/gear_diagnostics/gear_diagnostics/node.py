@@ -19,8 +19,8 @@ Parameters:
 
 from __future__ import annotations
 
-import json
 import sys
+from collections import deque
 
 import numpy as np
 from rclpy.node import Node
@@ -33,25 +33,27 @@ from gear_diagnostics.rig import GearFacts
 from gear_diagnostics.windowing import hunting_window_samples
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.errors import ContractError
-from gear_msgs_py.messages import DiagnosticStatusData, Spectrum
+from gear_msgs_py.messages import DiagnosticStatusData, Spectrum, TeBatch
 from gear_msgs_py.rig_config import RigConfig
 from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
 
 STATUS_NAME = 'gear_twin/gear_diagnosis'
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
 HISTORY = 100
+PENDING_BATCHES = 2000  # TE batches kept while no config has arrived
 
 
 def status_values(analysis: Analysis, window_samples: int) -> dict[str, str]:
-    """The key/values of one window's status (numbers and objects as JSON)."""
+    """The key/values of one window's status.
+
+    They are the analyze JSON keys (strings plain, other values as JSON), the sideband counts
+    and the window's position.
+    """
     result = analysis.to_dict()
-    values = {key: json.dumps(value, sort_keys=True) for key, value in result.items()}
-    values['sideband_counts'] = json.dumps({k: v['count'] for k, v in result['sidebands'].items()},
-                                           sort_keys=True)
-    values['first_edge_index'] = str(analysis.first_edge_index)
-    values['window_samples'] = str(window_samples)
-    values['verdict'] = analysis.verdict
-    return values
+    result['sideband_counts'] = {k: v['count'] for k, v in result['sidebands'].items()}
+    result['first_edge_index'] = analysis.first_edge_index
+    result['window_samples'] = window_samples
+    return dict(codecs.values_to_pairs(result))
 
 
 class DiagnosticsNode(Node):
@@ -73,6 +75,7 @@ class DiagnosticsNode(Node):
         self.baseline: Analysis | None = None
         self.last: Analysis | None = None
         self.history: list[Analysis] = []
+        self.pending: deque[TeBatch] = deque(maxlen=PENDING_BATCHES)
         self.analysed = 0
         self.spectrum_pub = raw_publisher(self, topics.SPECTRUM)
         self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
@@ -100,16 +103,24 @@ class DiagnosticsNode(Node):
         self.windows = WindowAccumulator(window, hop)
         self.history.clear()
         self.report(OK, f'rig config received: windows of {window} samples, hop {hop}')
+        while self.pending:
+            self.on_te_batch(self.pending.popleft())
 
     def on_te(self, data: bytes) -> None:
-        """Add TE samples; analyse every window they complete."""
+        """Decode a TE message and take its samples."""
         try:
             te = codecs.decode_te(data)
         except ContractError as exc:
             self.report(ERROR, f'rejected TE message: {exc}')
             return
+        self.on_te_batch(te)
+
+    def on_te_batch(self, te: TeBatch) -> None:
+        """Add TE samples; analyse every window they complete (kept until a config arrives)."""
         if self.windows is None or self.config is None:
-            self.report(WARN, 'TE arrives but no rig config yet: samples not analysed')
+            if len(self.pending) == self.pending.maxlen:
+                self.report(WARN, 'TE arrives but no rig config yet: oldest samples dropped')
+            self.pending.append(te)
             return
         for window in self.windows.push(te):
             self.analyse(window)

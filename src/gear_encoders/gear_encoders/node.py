@@ -31,6 +31,7 @@ from gear_msgs_py.rig_config import RigConfig
 from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
 
 STATUS_NAME = 'gear_twin/te_node'
+RESYNC_NOTES = 5  # summary periods that keep saying the node resynchronised
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
 
 
@@ -55,6 +56,7 @@ class TeNode(Node):
                        'non_monotonic': 0, 'excluded_samples': 0}
         self.last_problem = ''
         self.joined_at: dict[str, int] = {}
+        self.resync_notes = 0
         self.te_pub = raw_publisher(self, topics.TE)
         self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
         self._subs = [
@@ -113,8 +115,8 @@ class TeNode(Node):
         if batch.encoder not in self.joined_at:
             self.joined_at[batch.encoder] = batch.first_index
             if batch.first_index > 0:
-                self.report(WARN, f'joined the {batch.encoder} edge stream at edge '
-                                  f'{batch.first_index}: resynchronised')
+                self.resync_notes = RESYNC_NOTES
+                self.report(WARN, self._resync_message())
         try:
             update: StreamUpdate = (self.core.push_pinion(batch) if batch.encoder == 'pinion'
                                     else self.core.push_gear(batch))
@@ -145,10 +147,22 @@ class TeNode(Node):
             self.get_logger().warning(message)
         self._publish(level, message)
 
+    def _resync_message(self) -> str:
+        where = ', '.join(f'{k} edge {v}' for k, v in sorted(self.joined_at.items()) if v > 0)
+        return f'joined the edge streams mid-way ({where}): resynchronised'
+
     def publish_summary(self) -> None:
-        """Periodic status: counts since start; WARN while problems were seen."""
+        """Periodic status: counts since start; WARN while problems were seen.
+
+        After joining running streams (a restart of this node) the summary says so for the
+        next RESYNC_NOTES periods, so a monitor that subscribed late still sees it.
+        """
         if self.core is None:
             self._publish(WARN, 'waiting for the rig config on rig/config')
+            return
+        if self.resync_notes > 0:
+            self.resync_notes -= 1
+            self._publish(WARN, self._resync_message())
             return
         problems = sum(self.counts[k] for k in ('bad_messages', 'dropped_before_config',
                                                 'missing', 'spurious', 'gap', 'non_monotonic'))

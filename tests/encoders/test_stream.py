@@ -78,3 +78,15 @@ def test_events_are_plain_data():
     assert set(event.to_dict()) == {'kind', 'encoder', 'first_edge_index', 'last_edge_index',
                                     'count', 'message'}
     assert all(isinstance(v, (str, int)) for v in event.to_dict().values())
+
+
+def test_a_stalled_gear_stream_shows_as_pending_pinion_edges():
+    stream = StreamingReconstructor(CONFIG)
+    first, rest = split(RUN.gear, [300])
+    stream.push_gear(first)
+    stream.push_pinion(RUN.pinion)
+    waiting, _ = stream.pending_edges
+    # 300 gear edges cover about 450 of the pinion edges: the others wait for the gear
+    assert len(RUN.pinion) - 500 < waiting < len(RUN.pinion) - 400
+    stream.push_gear(rest)
+    assert stream.pending_edges[0] <= 3

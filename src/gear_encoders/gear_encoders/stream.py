@@ -145,6 +145,15 @@ class StreamingReconstructor:
         self._p_phase = int(calibration.pinion_phase) % self._p_error.size
         self._g_phase = int(calibration.gear_phase) % self._g_error.size
 
+    @property
+    def pending_edges(self) -> tuple[int, int]:
+        """(pinion edges waiting for gear edges, gear edges kept), for a node to watch a stall.
+
+        A stream that stops while the other goes on makes the waiting side grow: a node can warn
+        (or restart the reconstructor) when this passes a limit.
+        """
+        return int(self._p_ticks.size), int(self._g_ticks.size)
+
     def push_pinion(self, batch: EdgeBatch) -> StreamUpdate:
         """Take the next pinion EdgeBatch.
 

@@ -128,6 +128,11 @@ def test_history_feeds_na4_across_records():
     # residual energy quadruples: mean over the run = (1 + 4) / 2 of the first -> NA4 x (4/2.5)^2
     ratio = second.metrics['pinion'].na4 / alone.metrics['pinion'].na4
     assert ratio == pytest.approx((4 / 2.5) ** 2, rel=1e-6)
+    light = analyze_te(
+        batch(mesh_te(e) + pinion_tooth_defect(e, 2, 1e-4), e), CONFIG,
+        history=[first.history_entry()],
+    )
+    assert light.metrics['pinion'].na4 == second.metrics['pinion'].na4
 
 
 def test_record_with_a_missing_position_of_the_revolution_is_refused():

@@ -42,6 +42,17 @@ if TYPE_CHECKING:
     from gear_msgs_py.rig_config import RigConfig
 
 
+@dataclass(frozen=True)
+class HistoryEntry:
+    """What a later record's NA4 needs from an earlier one: its metrics, no arrays.
+
+    A live node analysing a window per second keeps these, not whole Analyses (which hold the
+    spectrum and the averages, about 1 MB per second of TE).
+    """
+
+    metrics: dict[str, ConditionMetrics]
+
+
 @dataclass(frozen=True, eq=False)
 class Analysis:
     """Diagnosis of one TE record; ``to_dict()`` gives the CLI's JSON keys exactly.
@@ -88,6 +99,10 @@ class Analysis:
     locations: dict[str, FaultLocation] = field(default_factory=dict)
     signals: dict[str, SynchronousSignals] = field(default_factory=dict, repr=False)
     raw_signals: dict[str, SynchronousSignals] = field(default_factory=dict, repr=False)
+
+    def history_entry(self) -> HistoryEntry:
+        """The light record of this analysis for the ``history`` of later ones."""
+        return HistoryEntry(self.metrics)
 
     @property
     def location(self) -> FaultLocation | None:
@@ -143,7 +158,7 @@ def analyze_te(
     te: TeBatch,
     config: RigConfig,
     baseline: Analysis | None = None,
-    history: Sequence[Analysis] | None = None,
+    history: Sequence[Analysis | HistoryEntry] | None = None,
     band_harmonics: tuple[float, float] = esd_mod.DEFAULT_BAND_HARMONICS,
     margin: float = PEAK_MARGIN,
     pad_factor: int = DEFAULT_PAD_FACTOR,
@@ -155,7 +170,7 @@ def analyze_te(
             whole hunting periods (at least 3).
         config: the rig configuration (tooth counts, encoder pulses, base radius).
         baseline: Analysis of a healthy record of the same rig, or None.
-        history: earlier Analyses of the same run, for NA4.
+        history: earlier Analyses (or their ``history_entry()``) of the same run, for NA4.
         band_harmonics: ESD band in mesh harmonics, default (4, 6).
         margin: peak criterion margin over the noise floor.
         pad_factor: zero-padding factor of the spectrum.

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
-from gear_diagnostics.analysis import Analysis, analyze_te
+from gear_diagnostics.analysis import Analysis, HistoryEntry, analyze_te
 from gear_diagnostics.errors import DiagnosticsError
 from gear_diagnostics.rig import GearFacts
 from gear_diagnostics.windowing import split_windows, window_samples_of_revs
@@ -81,10 +81,12 @@ def analyse_windows(
     windows = split_windows(te, samples)
     if not windows:
         raise CliError(f'the record holds no gap-free window of {window_revs} pinion revolutions')
-    history: list[Analysis] = []
+    analyses: list[Analysis] = []
+    history: list[HistoryEntry] = []
     for window in windows:
-        history.append(analyze_te(window, config, baseline=baseline, history=history))
-    return history
+        analyses.append(analyze_te(window, config, baseline=baseline, history=history))
+        history.append(analyses[-1].history_entry())
+    return analyses
 
 
 def _finite(value: Any) -> Any:

@@ -24,8 +24,8 @@ import math
 import numba
 import numpy as np
 
-from gear_twin_sim.mesh.lundberg import cell_load
-from gear_twin_sim.mesh.pits import pit_depth
+from gear_twin_sim.mesh.lundberg import REFERENCE_LOAD_N_PER_M, cell_load
+from gear_twin_sim.mesh.pits import pit_depth, pit_edge_crossings
 from gear_twin_sim.mesh.separations import modification_separation
 
 # scalars
@@ -34,8 +34,9 @@ from gear_twin_sim.mesh.separations import modification_separation
  S_CONTACT_OFFSET) = range(13)
 N_SCALARS = 13
 # ints
-I_PINION_TEETH, I_GEAR_TEETH, I_CELLS_PER_LINE, I_MAX_LINES, I_MAX_CELLS, I_PITS = range(6)
-N_INTS = 6
+(I_PINION_TEETH, I_GEAR_TEETH, I_CELLS_PER_LINE, I_MAX_LINES, I_MAX_CELLS, I_PITS,
+ I_SLOTS_PER_LINE) = range(7)
+N_INTS = 7
 # cells_float rows
 F_LINE, F_AXIAL, F_LENGTH, F_COMPLIANCE, F_SEPARATION, F_RADIUS = range(6)
 N_FLOAT_FIELDS = 6
@@ -61,6 +62,10 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
                  cells_int: np.ndarray) -> int:
     """Fill every potential contact cell at a rigid-body pinion angle; return the active count.
 
+    Each contact line owns `slots_per_line` consecutive slots: `cells_per_line` regular cells
+    of equal axial width, clipped to the active area, then spare slots for the extra pieces of
+    cells split where the line crosses a pit edge (so that pit windows are resolved exactly).
+
     Args:
         params: tuple from `MeshModel.kernel_params()`.
         pinion_angle_rad: rigid-body pinion rotation in the drive direction.
@@ -76,26 +81,36 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
     z1 = ints[I_PINION_TEETH]
     z2 = ints[I_GEAR_TEETH]
     per_line = ints[I_CELLS_PER_LINE]
+    slots = ints[I_SLOTS_PER_LINE]
     n_lines = ints[I_MAX_LINES]
     n_pits = ints[I_PITS]
     pb = scalars[S_BASE_PITCH]
     s_start = scalars[S_PATH_START]
     s_end = scalars[S_PATH_END]
     tan_b = scalars[S_TAN_BETA_B]
-    cos_b = scalars[S_COS_BETA_B]
     face = scalars[S_FACE_WIDTH]
     loa = scalars[S_LINE_OF_ACTION]
+    cos_b = scalars[S_COS_BETA_B]
     table_start = scalars[S_TABLE_START]
     table_step = scalars[S_TABLE_STEP]
     dz = face / per_line
+    crossings = np.empty(max(slots - per_line, 1))
     centre0 = scalars[S_BASE_RADIUS_PINION] * pinion_angle_rad + scalars[S_PITCH_POINT]
     first_pair = math.ceil((centre0 - s_end - 0.5 * face * tan_b) / pb - 1e-12)
     active_count = 0
+    for c in range(n_lines * slots):
+        cells_int[C_ACTIVE, c] = 0
+        for f in range(N_FLOAT_FIELDS):
+            cells_float[f, c] = 0.0
     for line in range(n_lines):
         pair = first_pair + line
         centre = centre0 - pair * pb
         pinion_tooth = pair % z1
         gear_tooth = pair % z2
+        for c in range(line * slots, (line + 1) * slots):
+            cells_int[C_PINION_TOOTH, c] = pinion_tooth
+            cells_int[C_GEAR_TOOTH, c] = gear_tooth
+            cells_int[C_PAIR, c] = pair
         if tan_b > 0.0:
             z_low = (s_start - centre) / tan_b
             z_high = (s_end - centre) / tan_b
@@ -103,42 +118,59 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
             z_low = -np.inf
             z_high = np.inf
         else:
-            z_low = np.inf
-            z_high = -np.inf
+            continue
+        n_cross = 0
+        if n_pits > 0:
+            n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 0, pinion_tooth, centre,
+                                         tan_b, crossings, 0)
+            n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 1, gear_tooth,
+                                         loa - centre, -tan_b, crossings, n_cross)
+            crossings[:n_cross].sort()
+        spare = line * slots + per_line
+        k = 0
         for j in range(per_line):
-            c = line * per_line + j
-            cells_int[C_PINION_TOOTH, c] = pinion_tooth
-            cells_int[C_GEAR_TOOTH, c] = gear_tooth
-            cells_int[C_PAIR, c] = pair
-            z0 = max(-0.5 * face + j * dz, z_low)
-            z1_ = min(-0.5 * face + (j + 1) * dz, z_high)
-            if z1_ - z0 <= 1e-9 * dz:
-                cells_int[C_ACTIVE, c] = 0
-                for f in range(N_FLOAT_FIELDS):
-                    cells_float[f, c] = 0.0
+            z_first = max(-0.5 * face + j * dz, z_low)
+            z_last = min(-0.5 * face + (j + 1) * dz, z_high)
+            if z_last - z_first <= 1e-9 * dz:
                 continue
-            z = 0.5 * (z0 + z1_)
-            s = centre + z * tan_b
-            roll_gear = loa - s
-            e = modification_separation(modifications[0], s, s_end, s_start, z, face)
-            e += modification_separation(modifications[1], roll_gear, loa - s_start,
-                                         loa - s_end, z, face)
-            e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
-            if n_pits > 0:
-                e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 0, pinion_tooth,
-                               s, z)
-                e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 1, gear_tooth,
-                               roll_gear, z)
-            cells_int[C_ACTIVE, c] = 1
-            active_count += 1
-            cells_float[F_LINE, c] = s
-            cells_float[F_AXIAL, c] = z
-            cells_float[F_LENGTH, c] = (z1_ - z0) / cos_b
-            # Transverse compliance per unit face width -> per unit contact length.
-            cells_float[F_COMPLIANCE, c] = _table_value(table, table_start, table_step,
-                                                        s) * cos_b
-            cells_float[F_SEPARATION, c] = e
-            cells_float[F_RADIUS, c] = s * roll_gear / (loa * cos_b)
+            while k < n_cross and crossings[k] <= z_first + 1e-9 * dz:
+                k += 1
+            c = line * slots + j
+            z0 = z_first
+            # A cell crossed by pit edges is split there; the extra pieces use spare slots.
+            while True:
+                z1_ = z_last
+                if k < n_cross and crossings[k] < z_last - 1e-9 * dz:
+                    z1_ = crossings[k]
+                    k += 1
+                z = 0.5 * (z0 + z1_)
+                s = centre + z * tan_b
+                roll_gear = loa - s
+                # Eq. 1 initial separation: both flanks' modifications, pitch errors and pits.
+                e = modification_separation(modifications[0], s, s_end, s_start, z, face)
+                e += modification_separation(modifications[1], roll_gear, loa - s_start,
+                                             loa - s_end, z, face)
+                e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
+                if n_pits > 0:
+                    e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 0,
+                                   pinion_tooth, s, z)
+                    e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 1, gear_tooth,
+                                   roll_gear, z)
+                cells_int[C_ACTIVE, c] = 1
+                active_count += 1
+                cells_float[F_LINE, c] = s
+                cells_float[F_AXIAL, c] = z
+                cells_float[F_LENGTH, c] = (z1_ - z0) / cos_b
+                # Transverse compliance per unit face width -> per unit contact length.
+                cells_float[F_COMPLIANCE, c] = _table_value(table, table_start, table_step,
+                                                            s) * cos_b
+                cells_float[F_SEPARATION, c] = e
+                cells_float[F_RADIUS, c] = s * roll_gear / (loa * cos_b)
+                if z1_ >= z_last:
+                    break
+                z0 = z1_
+                c = spare
+                spare += 1
     return active_count
 
 
@@ -214,14 +246,34 @@ def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray
             low = min(low, cells_float[F_SEPARATION, c])
     if low == np.inf:
         return np.nan
-    high = low + 1e-6
-    for _ in range(200):
-        force, _slope = _normal_force(params, high, cells_float, cells_int, deflection, load,
-                                      stiffness)
-        if force >= normal_force_n:
-            break
-        high = low + 2.0 * (high - low)
-    x = high
+    # Start from the linearised contact (Lundberg compliance frozen at a reference load),
+    # then bracket: the total force is monotone in x.
+    scalars = params[0]
+    coefficient = scalars[S_CONTACT_COEF]
+    offset = scalars[S_CONTACT_OFFSET] - 0.5 * math.log(REFERENCE_LOAD_N_PER_M)
+    linear = 0.0
+    for c in range(deflection.shape[0]):
+        if cells_int[C_ACTIVE, c] == 1 and cells_float[F_SEPARATION, c] <= low + 1e-9:
+            a = offset - 0.5 * math.log(cells_float[F_RADIUS, c])
+            linear += cells_float[F_LENGTH, c] / (cells_float[F_COMPLIANCE, c]
+                                                  + coefficient * (a - 0.5))
+    x = low + normal_force_n / linear
+    force, _slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
+                                  stiffness)
+    if force >= normal_force_n:
+        high = x
+    else:
+        step = x - low
+        low = x
+        high = x + step
+        for _ in range(200):
+            force, _slope = _normal_force(params, high, cells_float, cells_int, deflection,
+                                          load, stiffness)
+            if force >= normal_force_n:
+                break
+            low = high
+            step *= 2.0
+            high = high + step
     for _ in range(200):
         force, slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
                                      stiffness)
@@ -230,7 +282,7 @@ def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray
             high = x
         else:
             low = x
-        if abs(residual) <= 1e-11 * normal_force_n or high - low < 1e-16:
+        if abs(residual) <= 1e-10 * normal_force_n or high - low < 1e-16:
             break
         x_next = x - residual / slope if slope > 0.0 else 0.5 * (low + high)
         if not low < x_next < high:

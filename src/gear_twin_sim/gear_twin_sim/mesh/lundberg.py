@@ -23,7 +23,8 @@ from gear_twin_sim.gear_config import Material
 LUNDBERG_CONSTANT = 1.8864
 REFERENCE_LOAD_N_PER_M = 3.0e5
 NEWTON_ITERATIONS = 30
-NEWTON_TOLERANCE = 1e-13
+# Newton converges quadratically: after a relative step of 1e-7 the error is ~1e-14.
+NEWTON_TOLERANCE = 1e-7
 
 
 def contact_coefficient(materials: tuple[Material, Material]) -> float:

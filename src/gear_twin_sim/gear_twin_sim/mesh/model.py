@@ -33,7 +33,10 @@ class MeshModel:
         self.cells_per_line = config.mesh.cells_per_line
         span = g.path_of_contact_m + g.face_width_m * g.axial_shift_m
         self.max_lines = math.ceil(span / g.base_pitch_m + 1e-9) + 1
-        self.max_cells = self.max_lines * self.cells_per_line
+        # Spare slots per line for cells split at pit edges: a line crosses each edge once.
+        pit_edges = sum(len(p.vertices_roll_axial_m) for p in config.pits)
+        self.slots_per_line = self.cells_per_line + pit_edges
+        self.max_cells = self.max_lines * self.slots_per_line
         start, end = g.active_path_m
         self.table_line_coord_m = np.linspace(start, end, COMPLIANCE_TABLE_POINTS)
         self.table_compliance_m2_per_n = pair_linear_compliance(
@@ -63,6 +66,7 @@ class MeshModel:
         ints[kernels.I_MAX_LINES] = self.max_lines
         ints[kernels.I_MAX_CELLS] = self.max_cells
         ints[kernels.I_PITS] = len(config.pits)
+        ints[kernels.I_SLOTS_PER_LINE] = self.slots_per_line
         modifications = np.stack([pack_modifications(m) for m in config.modifications])
         pit_ints, pit_floats, pit_vertices = pack_pits(config.pits)
         self._params = (

@@ -92,3 +92,35 @@ def pit_depth(ints: np.ndarray, floats: np.ndarray, vertices: np.ndarray, n_pits
             depth += floats[p, PIT_DEPTH_SCALE] * _bezier_value(
                 floats, p, ints[p, PIT_CONTROL_COUNT], t)
     return depth
+
+
+@numba.njit(cache=True)
+def pit_edge_crossings(ints: np.ndarray, vertices: np.ndarray, n_pits: int, member: int,
+                       tooth: int, roll_at_centre_m: float, roll_per_axial: float,
+                       out: np.ndarray, count: int) -> int:
+    """Append to `out[count:]` the axial positions where a contact line crosses pit edges.
+
+    The contact line on the member's flank is roll = roll_at_centre + roll_per_axial * z.
+    Cells are split there so that the window Pi_ij is resolved exactly across the face.
+
+    Returns:
+        The new number of values in `out`.
+    """
+    for p in range(n_pits):
+        if ints[p, PIT_MEMBER] != member or ints[p, PIT_TOOTH] != tooth:
+            continue
+        first = ints[p, PIT_FIRST_VERTEX]
+        n = ints[p, PIT_VERTEX_COUNT]
+        for k in range(n):
+            r0 = vertices[first + k, 0]
+            z0 = vertices[first + k, 1]
+            r1 = vertices[first + (k + 1) % n, 0]
+            z1 = vertices[first + (k + 1) % n, 1]
+            denominator = (r1 - r0) - roll_per_axial * (z1 - z0)
+            if denominator == 0.0:
+                continue
+            u = (roll_at_centre_m + roll_per_axial * z0 - r0) / denominator
+            if 0.0 <= u < 1.0 and count < out.shape[0]:
+                out[count] = z0 + u * (z1 - z0)
+                count += 1
+    return count

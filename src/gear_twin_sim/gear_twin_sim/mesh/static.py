@@ -125,7 +125,7 @@ def quasi_static_te(model: MeshModel, pinion_torque_nm: float,
     half_width = np.sqrt(2.0 * model.contact_coefficient * loads * np.where(loaded, radius, 0.0))
     # Cells are stored line by line (one contact line = one tooth pair).
     pairs_in_contact = np.sum(
-        np.any(loaded.reshape(n, model.max_lines, model.cells_per_line), axis=2), axis=1)
+        np.any(loaded.reshape(n, model.max_lines, model.slots_per_line), axis=2), axis=1)
     return StaticResult(
         pinion_angle_rad=angles, pinion_torque_nm=torque,
         te_rad=approach / g.base_radius_m[0], te_um=approach * 1e6, approach_m=approach,

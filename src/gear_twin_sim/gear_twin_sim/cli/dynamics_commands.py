@@ -1,9 +1,122 @@
-"""Sub-commands of gear-twin-sim (placeholder until its issue lands)."""
+"""Dynamics sub-commands of gear-twin-sim: `modes` (modal analysis) and `simulate` (bag run)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import sys
+import time
+
+CHUNK_S = 0.02
+PROGRESS_MIN_S = 0.2
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's sub-commands to `subparsers`."""
+    """Add `modes` and `simulate` to `subparsers`."""
+    modes = subparsers.add_parser(
+        'modes', help='natural frequencies and modal strain-energy shares of the rig')
+    modes.add_argument('--load-stage', type=int, default=7,
+                       help='FZG load stage 4..10 for the averaged mesh stiffness (default 7)')
+    modes.add_argument('--config', help='rig structure TOML (default: packaged FZG rig)')
+    modes.add_argument('--gear-config', help='gear TOML (default: packaged FZG C gear)')
+    modes.add_argument('--json', action='store_true', help='print one JSON object')
+    modes.set_defaults(func=run_modes)
+
+    sim = subparsers.add_parser(
+        'simulate', help='run the dynamic model and write a bag (config, edges, true TE)')
+    sim.add_argument('--load-stage', type=int, required=True, help='FZG load stage 4..10')
+    sim.add_argument('--speed-hz', type=float, required=True, help='pinion speed (Hz)')
+    sim.add_argument('--duration', type=float, required=True, help='simulated time (s)')
+    sim.add_argument('--pit', default='none',
+                     help="'none', 'paper' (Fig. 9 pit) or a TOML file with [[pits]]")
+    sim.add_argument('--dt', type=float, default=None,
+                     help='time step (s); default: the rig file\'s converged step')
+    sim.add_argument('--config', help='rig structure TOML (default: packaged FZG rig)')
+    sim.add_argument('--gear-config', help='gear TOML (default: packaged FZG C gear)')
+    sim.add_argument('--seed', type=int, default=0, help='scenario seed (default 0)')
+    sim.add_argument('--out', required=True, help='output bag directory (must not exist)')
+    sim.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    sim.add_argument('--json', action='store_true', help='print one JSON object')
+    sim.set_defaults(func=run_simulate)
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """Print the modes of the averaged system (ascending frequency)."""
+    from gear_twin_sim.dynamics.modal import modal_analysis
+    from gear_twin_sim.dynamics.rig_model import load_rig_model
+    from gear_twin_sim.dynamics.system import DynamicSystem
+    from gear_twin_sim.gear_config import load_gear_config
+    from gear_twin_sim.mesh.model import MeshModel
+    from gear_twin_sim.simulation import SimulationConfig
+
+    torque = SimulationConfig(load_stage=args.load_stage).torque_nm()
+    system = DynamicSystem(load_rig_model(args.config),
+                           MeshModel.from_config(load_gear_config(args.gear_config)), torque)
+    modes = modal_analysis(system)
+    listed = modes.to_list()
+    if args.json:
+        print(json.dumps({'load_stage': args.load_stage, 'pinion_torque_nm': torque,
+                          'modes': listed}))
+        return 0
+    print(f'load stage {args.load_stage}, pinion torque {torque} N m')
+    for mode in listed:
+        top = sorted(mode['shares'].items(), key=lambda kv: -kv[1])[:3]
+        tops = ', '.join(f'{name} {share:.2f}' for name, share in top)
+        print(f"{mode['frequency_hz']:10.1f} Hz  mesh {mode['mesh_strain_energy_share']:.3f}"
+              f'  ({tops})')
+    return 0
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """Run the model in chunks, write config, both edge streams and true TE to a bag."""
+    from pathlib import Path
+
+    from gear_msgs_py.bag import BagWriter
+    from gear_twin_sim.simulation import Simulation, SimulationConfig
+
+    if not math.isfinite(args.duration) or args.duration <= 0.0:
+        raise ValueError(f'--duration must be a positive number of seconds, got {args.duration}')
+    out = Path(args.out)
+    if out.exists():
+        raise ValueError(f'--out {out} already exists; choose a new bag directory')
+    sim = Simulation(SimulationConfig(
+        load_stage=args.load_stage, pinion_speed_hz=args.speed_hz, pit=args.pit,
+        time_step_s=args.dt, rig_file=args.config, gear_file=args.gear_config,
+        seed=args.seed))
+    chunks = max(1, math.ceil(args.duration / CHUNK_S - 1e-9))
+    bar = None
+    if not args.no_progress and args.duration > PROGRESS_MIN_S:
+        from tqdm import tqdm
+
+        bar = tqdm(total=chunks, unit='chunk', desc='simulate', file=sys.stderr)
+    steps = 0
+    start = time.perf_counter()
+    with BagWriter(out) as bag:
+        bag.write_config(sim.rig_config(), 0)
+        for i in range(chunks):
+            duration = min(CHUNK_S, args.duration - i * CHUNK_S)
+            chunk = sim.advance(duration)
+            t_ns = round(sim.time_s * 1e9)
+            for batch in chunk.edges.values():
+                bag.write_edges(batch, t_ns)
+            bag.write_true_te(chunk.true_te, t_ns)
+            steps = sim.step_count
+            if bar is not None:
+                bar.update(1)
+    wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    result = {
+        'real_time_factor': sim.time_s / wall if wall > 0 else math.inf,
+        'time_step_s': sim.dt_s,
+        'steps': steps,
+        'simulated_s': sim.time_s,
+        'bag': str(out),
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f'{key}: {value}')
+    return 0

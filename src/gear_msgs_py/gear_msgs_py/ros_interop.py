@@ -78,6 +78,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except SystemExit as exc:  # a node that decided it is done
+        return int(exc.code or 0)
     finally:
         if node is not None:
             close = getattr(node, 'close', None)

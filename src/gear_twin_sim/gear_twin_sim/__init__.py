@@ -1,1 +1,1 @@
-"""Digital twin of a geared drivetrain: 3D gear dynamics with pitting and simulated optical encoders."""
+"""Digital twin of a geared drivetrain: 3D gear dynamics, pits and simulated optical encoders."""

@@ -56,8 +56,9 @@ def _listen(windows: int, timeout_s: float, graph: GraphRun) -> int:
     try:
         while seen['windows'] < windows and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.2)
-            if any(code is not None for code in graph.returncodes().values()):
-                print('a node ended early; see the logs', file=sys.stderr)
+            ended = [n for n, c in graph.returncodes().items() if c is not None and n != 'twin_sim']
+            if ended:
+                print(f'{ended} ended early; see the logs', file=sys.stderr)
                 break
     finally:
         node.destroy_subscription(sub)
@@ -85,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     graph = GraphRun(
         [RECORDER, *LIVE_GRAPH], default_params_file(), parameters={
             RECORDER.name: {'output': str(bag)},
-            'twin_sim': {'pit': args.pit, 'duration_s': str(sim_s), 'min_subscribers': '2'},
+            'twin_sim': {'pit': args.pit, 'duration_s': str(sim_s), 'min_subscribers': '2',
+                         'exit_when_done': 'true'},
             DIAGNOSTICS.name: {'window_hunting_periods': '10'},
         }, log_dir=run_dir / 'logs')
     graph.start()

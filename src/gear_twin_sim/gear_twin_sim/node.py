@@ -22,6 +22,7 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     min_subscribers (int, 0..100, default 0): wait until both edge topics have this many
         subscribers before the first step (so nothing is published into the void).
     wait_for_subscribers_s (float, default 10): longest such wait, s.
+    exit_when_done (bool, default false): end the process once duration_s is simulated.
 """
 
 from __future__ import annotations
@@ -101,6 +102,9 @@ class TwinSimNode(Node):
                               'longest wait for those subscribers, s', low=0.0, high=600.0,
                               read_only=True)
         self.waiting_since: float | None = time.monotonic() if self.min_subscribers else None
+        self.exit_when_done = declare(self, 'exit_when_done', False,
+                                      'end the process once duration_s is simulated',
+                                      read_only=True)
         self.config_pub = raw_publisher(self, topics.CONFIG)
         self.edge_pubs = {name: raw_publisher(self, t) for name, t in topics.EDGE_TOPICS.items()}
         self.true_te_pub = raw_publisher(self, topics.TRUE_TE)
@@ -162,6 +166,10 @@ class TwinSimNode(Node):
                 self.sim = None
                 return
         sim = self.sim
+        if self._done() and self.exit_when_done:
+            self.publish_status()
+            self.get_logger().info(f'simulated {sim.time_s:.3f} s: done')
+            raise SystemExit(0)
         if sim is None or self._done() or self._waiting_for_subscribers():
             return
         if self.real_time:

@@ -43,10 +43,7 @@ KIND_NAMES = {
     KIND_NON_MONOTONIC: 'non_monotonic',
 }
 
-# State vector slots (int64), carried between chunks.
-_STARTED, _LAST_RAW, _LAST_UNWRAPPED, _LAST_STREAM = 0, 1, 2, 3
-_PREV_TICK, _PREV_LINE, _PREV_FLAG, _HAS_PREV = 4, 5, 6, 7
-_PEND_TICK, _PEND_LINE, _PEND_FLAG, _PEND_STREAM, _HAS_PEND, _PEND_NORMAL = 8, 9, 10, 11, 12, 13
+# State vector (int64), carried between chunks: see _clean for the slots.
 _REFERENCE = 14
 _STATE_SIZE = 15
 
@@ -77,92 +74,101 @@ class EdgeEvent:
 
 
 @njit(cache=True)
-def _clean(raw_ticks, stream_index, mask, state, out_tick, out_line, out_flag, events):
-    """Run the edge state machine over one chunk; return (edges confirmed, events written)."""
+def _clean(raw_ticks, first_index, mask, state, out_tick, out_line, out_flag, events):
+    """Run the edge state machine over one chunk; return (edges confirmed, events written).
+
+    The state lives in locals during the loop (registers, not memory) and is written back at
+    the end; raw_ticks[i] has stream index first_index + i.
+    """
     half = mask >> 1
+    started, last_raw, last_unwrapped, last_stream = state[0], state[1], state[2], state[3]
+    prev_tick, prev_line, prev_flag, has_prev = state[4], state[5], state[6], state[7]
+    pend_tick, pend_line, pend_flag, pend_stream = state[8], state[9], state[10], state[11]
+    pend_normal, reference = state[13], state[14]
     n_out = 0
     n_ev = 0
     for i in range(raw_ticks.size):
-        raw = raw_ticks[i]
-        s = stream_index[i]
-        if state[_STARTED] == 0:
-            state[_STARTED] = 1
-            state[_LAST_RAW] = raw
-            state[_LAST_UNWRAPPED] = raw
-            state[_LAST_STREAM] = s
-            state[_PEND_TICK] = raw
-            state[_PEND_LINE] = 0
-            state[_PEND_FLAG] = 0
-            state[_PEND_STREAM] = s
-            state[_HAS_PEND] = 1
-            state[_PEND_NORMAL] = 0
+        raw = np.int64(raw_ticks[i])
+        s = first_index + i
+        if started == 0:
+            started = 1
+            last_raw = raw
+            last_unwrapped = raw
+            last_stream = s
+            pend_tick = raw
+            pend_line = 0
+            pend_flag = 0
+            pend_stream = s
+            pend_normal = 0
             continue
-        lost = s - state[_LAST_STREAM] - 1
-        step = modular_step(raw, state[_LAST_RAW], mask)
+        lost = s - last_stream - 1
+        step = modular_step(raw, last_raw, mask)
         if step > half:
             events[n_ev, 0] = KIND_NON_MONOTONIC
             events[n_ev, 1] = s
             events[n_ev, 2] = s
             events[n_ev, 3] = 1
             n_ev += 1
-            state[_LAST_STREAM] = s
+            last_stream = s
             continue
-        tick = state[_LAST_UNWRAPPED] + step
-        state[_LAST_RAW] = raw
-        state[_LAST_UNWRAPPED] = tick
-        last_stream = state[_LAST_STREAM]
-        state[_LAST_STREAM] = s
-        reference = state[_REFERENCE]
-        ratio = (tick - state[_PEND_TICK]) / reference
+        tick = last_unwrapped + step
+        last_raw = raw
+        last_unwrapped = tick
+        previous_stream = last_stream
+        last_stream = s
+        ratio = (tick - pend_tick) / reference
         if lost == 0 and ratio < SHORT_RATIO:
             keep_new = False
-            if state[_HAS_PREV] == 1:
-                expected = state[_PREV_TICK] + (state[_PEND_LINE] - state[_PREV_LINE]) * reference
-                keep_new = abs(tick - expected) < abs(state[_PEND_TICK] - expected)
+            if has_prev == 1:
+                expected = prev_tick + (pend_line - prev_line) * reference
+                keep_new = abs(tick - expected) < abs(pend_tick - expected)
             events[n_ev, 0] = KIND_SPURIOUS
             events[n_ev, 3] = 1
             if keep_new:
-                events[n_ev, 1] = state[_PEND_STREAM]
-                events[n_ev, 2] = state[_PEND_STREAM]
-                state[_PEND_TICK] = tick
-                state[_PEND_STREAM] = s
+                events[n_ev, 1] = pend_stream
+                events[n_ev, 2] = pend_stream
+                pend_tick = tick
+                pend_stream = s
             else:
                 events[n_ev, 1] = s
                 events[n_ev, 2] = s
             n_ev += 1
-            state[_PEND_FLAG] |= FLAG_SUSPECT
+            pend_flag |= FLAG_SUSPECT
             continue
-        out_tick[n_out] = state[_PEND_TICK]
-        out_line[n_out] = state[_PEND_LINE]
-        out_flag[n_out] = state[_PEND_FLAG]
+        out_tick[n_out] = pend_tick
+        out_line[n_out] = pend_line
+        out_flag[n_out] = pend_flag
         n_out += 1
-        if (state[_PEND_NORMAL] == 1 and state[_PEND_FLAG] == 0 and state[_HAS_PREV] == 1
-                and state[_PREV_FLAG] == 0):
-            state[_REFERENCE] = state[_PEND_TICK] - state[_PREV_TICK]
-        state[_PREV_TICK] = state[_PEND_TICK]
-        state[_PREV_LINE] = state[_PEND_LINE]
-        state[_PREV_FLAG] = state[_PEND_FLAG]
-        state[_HAS_PREV] = 1
+        if pend_normal == 1 and pend_flag == 0 and has_prev == 1 and prev_flag == 0:
+            reference = pend_tick - prev_tick
+        prev_tick = pend_tick
+        prev_line = pend_line
+        prev_flag = pend_flag
+        has_prev = 1
         advance = 1
         if lost > 0:
             advance = lost + 1
             events[n_ev, 0] = KIND_GAP
-            events[n_ev, 1] = last_stream + 1
+            events[n_ev, 1] = previous_stream + 1
             events[n_ev, 2] = s - 1
             events[n_ev, 3] = lost
             n_ev += 1
         elif ratio > LONG_RATIO:
             advance = np.int64(np.rint(ratio))
             events[n_ev, 0] = KIND_MISSING if advance - 1 <= MAX_MISSING else KIND_GAP
-            events[n_ev, 1] = state[_PEND_STREAM]
+            events[n_ev, 1] = pend_stream
             events[n_ev, 2] = s
             events[n_ev, 3] = advance - 1
             n_ev += 1
-        state[_PEND_TICK] = tick
-        state[_PEND_LINE] = state[_PREV_LINE] + advance
-        state[_PEND_FLAG] = 0
-        state[_PEND_STREAM] = s
-        state[_PEND_NORMAL] = 1 if advance == 1 else 0
+        pend_tick = tick
+        pend_line = prev_line + advance
+        pend_flag = 0
+        pend_stream = s
+        pend_normal = 1 if advance == 1 else 0
+    state[0], state[1], state[2], state[3] = started, last_raw, last_unwrapped, last_stream
+    state[4], state[5], state[6], state[7] = prev_tick, prev_line, prev_flag, has_prev
+    state[8], state[9], state[10], state[11] = pend_tick, pend_line, pend_flag, pend_stream
+    state[13], state[14] = pend_normal, reference
     return n_out, n_ev
 
 
@@ -200,8 +206,7 @@ class EdgeCleaner:
         self.counter_bits = int(counter_bits)
         self._mask = counter_mask(counter_bits)
         self._state = np.zeros(_STATE_SIZE, dtype=np.int64)
-        self._held_ticks = np.empty(0, np.int64)
-        self._held_index = np.empty(0, np.int64)
+        self._held: list[tuple[int, np.ndarray]] = []  # batches before the bootstrap
         self._next_index: int | None = None
         self.first_raw: int | None = None
 
@@ -218,10 +223,15 @@ class EdgeCleaner:
         Raises:
             EncoderDataError: the stream index goes backwards (a repeated or reordered message).
         """
-        ticks = np.asarray(edge_ticks).astype(np.int64)
+        ticks = np.asarray(edge_ticks)
+        if ticks.dtype != np.uint32:
+            if ticks.size and ticks.dtype.kind not in 'ui':
+                raise EncoderDataError(f'encoder {self.encoder!r}: edge_ticks must be integers.')
+            ticks = ticks.astype(np.int64)
         if ticks.ndim != 1:
             raise EncoderDataError(f'encoder {self.encoder!r}: edge_ticks must be 1-D.')
-        if np.any(ticks > self._mask) or np.any(ticks < 0):
+        wide = ticks.dtype == np.uint32 and self.counter_bits >= 32
+        if ticks.size and not wide and (ticks.min() < 0 or int(ticks.max()) > self._mask):
             raise EncoderDataError(
                 f'encoder {self.encoder!r}: edge_ticks exceed the {self.counter_bits}-bit counter.'
             )
@@ -233,18 +243,17 @@ class EdgeCleaner:
             )
         if ticks.size:
             self._next_index = first_index + ticks.size
-        index = np.arange(first_index, first_index + ticks.size, dtype=np.int64)
-        if self._state[_REFERENCE] == 0:
-            self._held_ticks = np.concatenate((self._held_ticks, ticks))
-            self._held_index = np.concatenate((self._held_index, index))
-            if self._held_ticks.size < BOOTSTRAP_EDGES:
-                return CleanEdges(np.empty(0, np.int64), np.empty(0, np.int64),
-                                  np.empty(0, np.uint8), [])
-            ticks, index = self._held_ticks, self._held_index
-            self._held_ticks = self._held_index = np.empty(0, np.int64)
-            self._state[_REFERENCE] = self._bootstrap_reference(ticks)
-            self.first_raw = int(ticks[0])
-        return self._run(ticks, index)
+        if self._state[_REFERENCE] != 0:
+            return self._run([(first_index, ticks)])
+        self._held.append((first_index, ticks))
+        held = np.concatenate([t.astype(np.int64) for _, t in self._held])
+        if held.size < BOOTSTRAP_EDGES:
+            return CleanEdges(np.empty(0, np.int64), np.empty(0, np.int64),
+                              np.empty(0, np.uint8), [])
+        self._state[_REFERENCE] = self._bootstrap_reference(held)
+        self.first_raw = int(held[0])
+        chunks, self._held = self._held, []
+        return self._run(chunks)
 
     def _bootstrap_reference(self, ticks: np.ndarray) -> int:
         """Median of the first intervals: robust to one fault among them."""
@@ -257,16 +266,20 @@ class EdgeCleaner:
             )
         return reference
 
-    def _run(self, ticks: np.ndarray, index: np.ndarray) -> CleanEdges:
-        """Call the compiled state machine and package its output."""
-        n = ticks.size
+    def _run(self, chunks: list[tuple[int, np.ndarray]]) -> CleanEdges:
+        """Call the compiled state machine on consecutive chunks and package its output."""
+        n = sum(ticks.size for _, ticks in chunks)
         out_tick = np.empty(n, np.int64)
         out_line = np.empty(n, np.int64)
-        out_flag = np.empty(n, np.int64)
+        out_flag = np.empty(n, np.uint8)
         events = np.empty((n, 4), np.int64)
-        n_out, n_ev = _clean(ticks, index, self._mask, self._state, out_tick, out_line,
-                             out_flag, events)
-        return CleanEdges(out_tick[:n_out], out_line[:n_out], out_flag[:n_out].astype(np.uint8),
+        n_out = n_ev = 0
+        for first_index, ticks in chunks:
+            done, found = _clean(ticks, first_index, self._mask, self._state, out_tick[n_out:],
+                                 out_line[n_out:], out_flag[n_out:], events[n_ev:])
+            n_out += done
+            n_ev += found
+        return CleanEdges(out_tick[:n_out], out_line[:n_out], out_flag[:n_out],
                           [self._event(row) for row in events[:n_ev]])
 
     def _event(self, row: np.ndarray) -> EdgeEvent:

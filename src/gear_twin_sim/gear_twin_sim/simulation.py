@@ -11,7 +11,7 @@ exactly the steps, edges and TE of one long call.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -82,7 +82,7 @@ class SimulationConfig:
     encoder_imperfections: dict | None = None
     lundberg: bool = True
     rigid_structure: bool = False
-    timer: Timer = Timer()
+    timer: Timer = field(default_factory=Timer)
     encoders: bool = True
 
     def torque_nm(self) -> float:

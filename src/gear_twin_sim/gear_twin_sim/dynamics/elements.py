@@ -210,7 +210,7 @@ class RigidDisk:
         cls, name: str, node: int, outer_diameter_m: float, inner_diameter_m: float,
         width_m: float, density_kg_m3: float = 7850.0,
     ) -> RigidDisk:
-        """Return the disk of a hollow steel cylinder (a gear body as the paper's rigid cylinder)."""
+        """Return the disk of a hollow cylinder (a gear body as the paper's rigid cylinder)."""
         _positive(f'{name}.outer_diameter_m', outer_diameter_m)
         _positive(f'{name}.width_m', width_m)
         _non_negative(f'{name}.inner_diameter_m', inner_diameter_m)

@@ -4,13 +4,14 @@ Usage: .venv/bin/python benchmarks/graph_live.py [--seconds 20] [--pit paper]
 Prints one JSON object: achieved real-time factor (the twin's own status), CPU use per node
 (fraction of one core, from psutil), edge-to-TE and edge-to-diagnosis latency (median and p99,
 from the recorder's receive times of the edge batch holding a sample and of the message that
-carries its result; both stamped by one clock), and messages lost (edges the twin published minus
-edges te_node and the recorder received; must be 0).
+carries its result; both stamped by one clock; the first 2 s left out), and messages lost
+(edges the twin published minus edges te_node and the recorder received; must be 0).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import tempfile
@@ -24,6 +25,8 @@ from gear_msgs_py import codecs
 from gear_msgs_py.bag import read_messages
 from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, SIM, default_params_file
 from gear_twin_sim.launcher import GraphRun
+
+WARM_UP_NS = 2_000_000_000  # results of the first 2 s (node start-up, compilation) not counted
 
 
 def _percentiles(values: list[float]) -> dict[str, float | None]:
@@ -61,9 +64,13 @@ def measure(bag: Path) -> dict[str, object]:
     ends = np.array([e for e, _ in edge_end])
     times = np.array([t for _, t in edge_end])
 
+    warm = int(times[0]) + WARM_UP_NS if len(times) else 0
+
     def latency(items: list[tuple[int, int]]) -> list[float]:
         out = []
         for index, t_ns in items:
+            if t_ns < warm:
+                continue
             k = int(np.searchsorted(ends, index, side='right'))  # batch holding edge `index`
             if k < len(ends):
                 out.append((t_ns - times[k]) / 1e9)
@@ -102,17 +109,18 @@ def main() -> None:
     }, log_dir=tmp / 'logs')
     graph.start()
     procs = {name: psutil.Process(p.pid) for name, p in graph.processes.items()}
-    cpu0 = {n: p.cpu_times() for n, p in procs.items()}
+    first = {n: p.cpu_times() for n, p in procs.items()}
+    last = dict(first)
     t0 = time.monotonic()
-    graph.wait(args.seconds * 4 + 60)  # returns when the twin ends (exit_when_done)
+    deadline = t0 + args.seconds * 4 + 60
+    while time.monotonic() < deadline and graph.processes[SIM.name].poll() is None:
+        for name, proc in procs.items():  # the last reading before the twin ends
+            with contextlib.suppress(psutil.NoSuchProcess):
+                last[name] = proc.cpu_times()
+        time.sleep(0.5)
     wall = time.monotonic() - t0
-    cpu = {}
-    for name, proc in procs.items():
-        try:
-            now = proc.cpu_times()
-            cpu[name] = (now.user + now.system - cpu0[name].user - cpu0[name].system) / wall
-        except psutil.NoSuchProcess:
-            cpu[name] = None
+    cpu = {n: (last[n].user + last[n].system - first[n].user - first[n].system) / wall
+           for n in procs}
     graph.stop()
     result = {'simulated_s': args.seconds, 'wall_s': wall, 'cpu_fraction_of_one_core': cpu,
               **measure(bag), 'bag': str(bag)}

@@ -152,3 +152,24 @@ def test_kernels_are_callable_from_a_users_njit_loop(model):
     expected, _ = model.cell_load(deflection, cells)
     assert total == pytest.approx(float(np.sum(expected * cells.length_m)), rel=1e-12)
     assert np.array_equal(cells_int, cells.raw_int)
+
+
+def test_cells_are_split_exactly_at_the_pit_edges():
+    from gear_twin_sim.gear_config import load_pits
+
+    model = MeshModel.from_config(load_gear_config().with_pits(load_pits('paper')))
+    g = model.geometry
+    angle = (11.0e-3 - g.pitch_point_m) / g.base_radius_m[0]
+    cells = model.cells(angle)
+    tooth0 = cells.active & (cells.pair_index == 0)
+    assert cells.length_m[tooth0].sum() == pytest.approx(14e-3, rel=1e-12)
+    # triangle edges cross the roll-11 mm line at z = +-3.5 (13.6 - 11) / 3.8 mm
+    half_chord = 3.5e-3 * (13.6 - 11.0) / 3.8
+    z = cells.axial_coord_m[tooth0]
+    half = 0.5 * cells.length_m[tooth0]
+    edges = np.concatenate([z - half, z + half])
+    assert np.min(np.abs(edges - half_chord)) < 1e-12
+    assert np.min(np.abs(edges + half_chord)) < 1e-12
+    inside = np.abs(z) < half_chord
+    assert np.all(cells.separation_m[tooth0][inside] > 0.0)
+    assert np.all(cells.separation_m[tooth0][~inside] == 0.0)

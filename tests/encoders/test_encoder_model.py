@@ -132,3 +132,16 @@ def test_imperfections_from_a_scenario_dict_reject_unknown_keys_and_bad_values()
         EncoderImperfections.from_dict({'wobble': 1.0})
     with pytest.raises(EncoderImperfectionError, match='missing_edge_probability'):
         EncoderImperfections(missing_edge_probability=0.7)
+
+
+def test_an_empty_chunk_gives_an_empty_batch_and_changes_nothing():
+    t = np.arange(0.0, 0.002, 1e-5)
+    theta, omega = _history(t)
+    whole = EncoderModel(PINION, Timer()).push(t, theta, omega)
+    model = EncoderModel(PINION, Timer())
+    assert len(model.push(np.empty(0), np.empty(0), np.empty(0))) == 0
+    first = model.push(t[:100], theta[:100], omega[:100])
+    assert len(model.push(np.empty(0), np.empty(0), np.empty(0))) == 0
+    rest = model.push(t[100:], theta[100:], omega[100:])
+    np.testing.assert_array_equal(np.concatenate([first.edge_ticks, rest.edge_ticks]),
+                                  whole.edge_ticks)

@@ -44,7 +44,7 @@ BATCH = {name: reconstruct(PINION, GEAR, CONFIG, interpolation=name)
          for name in ('linear', 'cubic')}
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(
     interpolation=st.sampled_from(['linear', 'cubic']),
     pinion_sizes=st.lists(st.integers(1, 700), min_size=1, max_size=12),

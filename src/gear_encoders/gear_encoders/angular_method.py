@@ -61,7 +61,9 @@ class LineRatio:
 
 
 @njit(cache=True, inline='always')
-def linear_fraction(tp, g_ticks, g_lines, g_flags, j):
+def linear_fraction(
+    tp: int, g_ticks: np.ndarray, g_lines: np.ndarray, g_flags: np.ndarray, j: int
+) -> tuple[float, bool]:
     """Gear line count minus g_lines[j] at pinion count tp, linear (the paper's Eq. 6 choice).
 
     Returns (frac, valid): valid when the interval j, j+1 is one line and neither edge is suspect.
@@ -74,7 +76,9 @@ def linear_fraction(tp, g_ticks, g_lines, g_flags, j):
 
 
 @njit(cache=True, inline='always')
-def cubic_weights(tp, g_ticks, g_lines, g_flags, j):
+def cubic_weights(
+    tp: int, g_ticks: np.ndarray, g_lines: np.ndarray, g_flags: np.ndarray, j: int
+) -> tuple[float, float, float, float, bool]:
     """4-point Lagrange weights of the gear edges j-1 .. j+2 at pinion count tp (beyond the paper).
 
     The cubic through the gear edges j-1 .. j+2 (values -1, 0, 1, 2 lines at their times)
@@ -98,10 +102,14 @@ def cubic_weights(tp, g_ticks, g_lines, g_flags, j):
 
 
 @njit(cache=True)
-def sample_pinion_edges(p_ticks, p_lines, p_flags, g_ticks, g_lines, g_flags, cubic, a, b,
-                        rad_per_unit, first_tick, frequency_hz, reference, reference_q,
-                        calibrated, p_error, p_phase, g_error, g_phase,
-                        out_index, out_time, out_te, out_excluded):
+def sample_pinion_edges(
+    p_ticks: np.ndarray, p_lines: np.ndarray, p_flags: np.ndarray,
+    g_ticks: np.ndarray, g_lines: np.ndarray, g_flags: np.ndarray,
+    cubic: bool, a: int, b: int, rad_per_unit: float, first_tick: int, frequency_hz: float,
+    reference: np.ndarray, reference_q: np.ndarray,
+    calibrated: bool, p_error: np.ndarray, p_phase: int, g_error: np.ndarray, g_phase: int,
+    out_index: np.ndarray, out_time: np.ndarray, out_te: np.ndarray, out_excluded: np.ndarray,
+) -> tuple[int, int, int, int]:
     """Evaluate Eq. 6 at every pinion edge whose gear neighbourhood is known.
 
     Pinion edge i at count tp: j is the last gear edge at or before tp; the sample needs gear

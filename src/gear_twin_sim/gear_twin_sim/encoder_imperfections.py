@@ -32,7 +32,8 @@ class EncoderImperfections:
         graduation_error_rms_rad: RMS of the per-line angular position error, fixed per disk (rad).
         eccentricity_rad: disk eccentricity e / R; the head reads theta + e/R sin(theta + phase).
         eccentricity_phase_rad: phase of the eccentricity relative to line 0 (rad).
-        timer_jitter_rms_s: RMS of the Gaussian jitter of each latched edge time (s).
+        timer_jitter_rms_s: RMS of the Gaussian jitter of each latched edge time (s); keep it
+            well below a line interval, edges are not re-sorted after jitter.
         missing_edge_probability: probability that a line crossing gives no edge.
         spurious_edge_probability: probability that a line crossing is followed by an extra edge
             within half a line interval (a bounce or glitch).

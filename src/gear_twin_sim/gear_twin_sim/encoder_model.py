@@ -137,6 +137,8 @@ class EncoderModel:
                 increasing or angle decreasing.
         """
         t, theta, omega = self._checked(t_s, angle_rad, speed_rad_s)
+        if t.size == 0:
+            return self._batch(np.empty(0, np.int64))
         if self._last is not None:
             t = np.concatenate(([self._last[0]], t))
             theta = np.concatenate(([self._last[1]], theta))

@@ -65,3 +65,13 @@ def test_bad_load_stage_prints_one_error_line_and_exits_2(capsys):
 def test_missing_config_file_is_an_error(capsys, tmp_path):
     assert main(['geometry', '--config', str(tmp_path / 'nope.toml'), '--json']) == 2
     assert 'cannot read gear config' in capsys.readouterr().err
+
+
+def test_sainsot_foundation_flag_gives_a_softer_mesh(capsys):
+    weber = run_json(capsys, ['static', '--load-stage', '7', '--json', '--positions', '32'])
+    sainsot = run_json(capsys, ['static', '--load-stage', '7', '--json', '--positions', '32',
+                                '--foundation', 'sainsot'])
+    assert sainsot['foundation'] == 'sainsot'
+    ratio = sainsot['mean_mesh_stiffness_N_per_m'] / weber['mean_mesh_stiffness_N_per_m']
+    assert 0.7 < ratio < 0.9
+    assert sainsot['te_mean_um'] > weber['te_mean_um']

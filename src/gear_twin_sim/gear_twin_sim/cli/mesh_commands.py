@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from gear_twin_sim.gear_config import GearConfig, load_gear_config, load_pits
+from gear_twin_sim.gear_config import FOUNDATIONS, GearConfig, load_gear_config, load_pits
 
 POSITIONS_PER_MESH_PERIOD = 128
 
@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     static.add_argument('--config', help='gear TOML file (default: packaged FZG C gear)')
     static.add_argument('--positions', type=int, default=None,
                         help=f'positions per mesh period (default {POSITIONS_PER_MESH_PERIOD})')
+    static.add_argument('--foundation', choices=FOUNDATIONS, default=None,
+                        help='tooth foundation model (default: config, weber)')
     static.add_argument('--cells-per-line', type=int, default=None,
                         help='cells across the face per contact line (default: config)')
     static.add_argument('--plot', metavar='FILE.png',
@@ -53,6 +55,9 @@ def _config(args: argparse.Namespace) -> GearConfig:
         if not 2 <= cells <= 400:
             raise ValueError(f'--cells-per-line must be in 2..400, got {cells}')
         config = replace(config, mesh=replace(config.mesh, cells_per_line=cells))
+    foundation = getattr(args, 'foundation', None)
+    if foundation is not None:
+        config = replace(config, mesh=replace(config.mesh, foundation=foundation))
     return config
 
 

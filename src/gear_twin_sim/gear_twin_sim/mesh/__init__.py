@@ -12,6 +12,8 @@ Interface for the dynamic model (stable)
                               # pitch_point_m, line_of_action_m (T1T2), transverse_contact_ratio,
                               # overlap_ratio, tip/root/pitch/reference radii, teeth
     cells = model.cells(pinion_angle_rad)                     # CellSet, arrays of max_cells
+    # max_cells = max_lines * slots_per_line; each contact line owns slots_per_line slots:
+    # cells_per_line regular cells, then spare slots for pieces of cells split at pit edges.
     cells.active, cells.line_coord_m, cells.axial_coord_m, cells.length_m,
     cells.compliance_m2_per_N, cells.separation_m, cells.radius_m,
     cells.pinion_tooth, cells.gear_tooth, cells.pair_index

@@ -149,6 +149,7 @@ class Simulation:
         self.operators = nm.newmark_operators(sysm.mass, self.damping, sysm.stiffness,
                                               sysm.force, sysm.basis, sysm.rigid_mode, self.dt_s)
         self.step_count = 0
+        self._requested_s = 0.0
         self._start_quasi_static()
         imperf = EncoderImperfections.from_dict(cfg.encoder_imperfections or {})
         self.encoders = {
@@ -166,7 +167,7 @@ class Simulation:
         self.x = qs.x[1].copy()
         self.v = (qs.x[2] - qs.x[0]) / (2.0 * h)
         self.a = (qs.x[2] - 2.0 * qs.x[1] + qs.x[0]) / (h * h)
-        self.p = qs.p[1].copy()
+        self.p = np.concatenate([qs.p[1], qs.p[0]])  # mesh coordinates at t = 0 and -dt
 
     def _encoders(self) -> tuple[Encoder, Encoder]:
         return (Encoder('pinion', 'pinion', PULSES_PER_REV, self.rig.pinion_encoder_node),
@@ -215,7 +216,7 @@ class Simulation:
         )
 
     def advance(self, duration_s: float) -> SimChunk:
-        """Integrate up to ``time_s + duration_s`` (rounded to whole steps) and return the chunk.
+        """Integrate on by ``duration_s`` (whole steps; requests accumulate) and return the chunk.
 
         Raises:
             ModelError: duration negative or not finite.
@@ -223,7 +224,9 @@ class Simulation:
         """
         if not math.isfinite(duration_s) or duration_s < 0.0:
             raise ModelError(f'duration must be finite and >= 0 s, got {duration_s}')
-        end_step = round((self.time_s + duration_s) / self.dt_s)
+        # the requested end times accumulate, so chunks summing to T give the steps of one T run
+        self._requested_s += duration_s
+        end_step = round(self._requested_s / self.dt_s)
         parts = []
         if not self._started:
             parts.append(self._initial_row())

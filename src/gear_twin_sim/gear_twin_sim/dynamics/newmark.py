@@ -282,7 +282,8 @@ def run_steps(
 
     Args:
         x, v, acc: displacement, velocity and acceleration (n), updated in place.
-        p: mesh coordinates U^T x (3), updated in place (the contact loop's start value).
+        p: mesh coordinates U^T x of the last two steps (6: current, previous), updated in
+            place; their extrapolation starts the contact loop.
         a_state .. coefficients: NewmarkOperators fields.
         dt_s: time step (s).
         rigid_accel: rigid-body pinion angular acceleration at the end of each step (rad/s^2).
@@ -311,6 +312,7 @@ def run_steps(
     state[n:2 * n] = v
     state[2 * n:] = acc
     p_target = np.empty(3)
+    p_new = np.empty(3)
     g = np.zeros(3)
     w = np.zeros(max(max_cells, 1))
     k = np.zeros(max(max_cells, 1))
@@ -327,13 +329,19 @@ def run_steps(
                 total += u[i, r] * y[i]
             p_target[r] = total
         nc = n_cells[step]
+        for r in range(3):
+            # linear extrapolation of the last two steps: the contact loop's start value
+            p_new[r] = 2.0 * p[r] - p[3 + r]
+            p[3 + r] = p[r]
         its = contact_solve(
-            p, p_target, s, line[step], axial[step], length[step], compliance[step],
+            p_new, p_target, s, line[step], axial[step], length[step], compliance[step],
             separation[step], radius[step], nc, coefficient, offset, tolerance_m,
             max_iterations, g, w, k, pair[step], memory, memory_pair,
         )
         if its < 0:
             failures += 1
+        for r in range(3):
+            p[r] = p_new[r]
         for i in range(n):
             x_new = y[i] - (z[i, 0] * g[0] + z[i, 1] * g[1] + z[i, 2] * g[2])
             acc_new = a0 * (x_new - x[i]) - a2 * v[i] - a3 * acc[i]
@@ -424,7 +432,7 @@ def integrate_linear(
     vs = np.empty((steps, n))
     empty = np.zeros((1, 0))
     dofs = np.zeros(4, dtype=np.int64)
-    p = np.zeros(3)
+    p = np.zeros(6)
     for step in range(steps):
         out = np.empty((1, N_OUT))
         run_steps(

@@ -22,7 +22,7 @@ from gear_twin_sim.dynamics.newmark import contact_solve
 from gear_twin_sim.dynamics.rig_model import RigModel
 from gear_twin_sim.mesh.model import MeshModel
 
-CONTACT_TOLERANCE_M = 1e-10
+CONTACT_TOLERANCE_M = 1e-9
 MAX_CONTACT_ITERATIONS = 60
 
 

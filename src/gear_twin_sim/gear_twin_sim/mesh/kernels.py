@@ -139,6 +139,8 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
             z0 = z_first
             # A cell crossed by pit edges is split there; the extra pieces use spare slots.
             while True:
+                while k < n_cross and crossings[k] <= z0 + 1e-9 * dz:
+                    k += 1
                 z1_ = z_last
                 if k < n_cross and crossings[k] < z_last - 1e-9 * dz:
                     z1_ = crossings[k]

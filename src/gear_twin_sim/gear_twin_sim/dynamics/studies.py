@@ -1,0 +1,149 @@
+"""Reproducible studies behind docs/dynamic_model.md (each prints one JSON object).
+
+    python -m gear_twin_sim.dynamics.studies mode-scan   # what a ~2400 Hz mesh mode needs
+    python -m gear_twin_sim.dynamics.studies h5          # 5th mesh harmonic at 30 Hz, KS7
+    python -m gear_twin_sim.dynamics.studies dt          # time-step convergence of H1..H6
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import itertools
+import json
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from scipy.linalg import eigh
+
+from gear_twin_sim.dynamics.mesh_coupling import structural_basis
+from gear_twin_sim.dynamics.rig_model import load_rig_model, rig_model_from_dict
+from gear_twin_sim.dynamics.system import DynamicSystem
+from gear_twin_sim.mesh.model import MeshModel
+from gear_twin_sim.mesh.static import quasi_static_te
+
+TARGET_HZ = 2400.0
+BAND = 0.05
+HUNTING_MESH_PERIODS = 48
+
+
+def mesh_harmonics(te: np.ndarray, mesh_periods: int, count: int = 6) -> np.ndarray:
+    """Return the amplitudes of mesh harmonics 1..count of a TE record of whole mesh periods."""
+    spectrum = np.abs(np.fft.rfft(te - te.mean())) * 2.0 / te.size
+    return spectrum[mesh_periods * np.arange(1, count + 1)]
+
+
+def _variant(doc: Mapping[str, Any], pinion_d: float, gear_d: float, span: float,
+             radial: float, width_factor: float) -> dict[str, Any]:
+    d = copy.deepcopy(dict(doc))
+    d['nodes']['z_m'] = [-span / 2, 0.0, span / 2, -span / 2, 0.0, span / 2]
+    for shaft in d['shafts']:
+        shaft['outer_diameter_m'] = pinion_d if 'pinion' in shaft['name'] else gear_d
+    for bearing in d['bearings']:
+        bearing['radial_n_per_m'] = radial
+    for disk in d['disks']:
+        if disk['name'] in ('pinion', 'gear'):
+            # a wider body (hub) at the same diameter: inertia x width_factor
+            disk['inner_diameter_m'] = 0.0
+            disk['width_m'] = disk['width_m'] * width_factor
+    return d
+
+
+def mode_scan() -> dict[str, Any]:
+    """Scan shaft diameters, bearing span and stiffness, body width for a 2400 Hz mesh mode."""
+    mesh = MeshModel.from_config()
+    rig = load_rig_model()
+    moments = DynamicSystem(rig, mesh, 183.35).mean_mesh_moments()
+    basis = structural_basis(mesh, rig.pinion_node, rig.gear_node, 36)
+    k_mesh = basis @ moments @ basis.T
+    rows = []
+    for pd, gd, span, kb, wf in itertools.product(
+            (0.03, 0.04, 0.05, 0.06, 0.07), (0.045, 0.06, 0.07, 0.08), (0.08, 0.1, 0.14),
+            (5e7, 1e8, 2e8, 4e8, 1e9), (1.0, 2.0, 3.0)):
+        asm = rig_model_from_dict(_variant(rig.source, pd, gd, span, kb, wf)).assembly()
+        k_bar = asm.stiffness + k_mesh
+        w2, phi = eigh(k_bar, asm.mass)
+        f = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
+        share = np.einsum('ip,ij,jp->p', phi, k_mesh, phi) / np.einsum(
+            'ip,ij,jp->p', phi, k_bar, phi)
+        band = np.abs(f / TARGET_HZ - 1.0) <= BAND
+        best = int(np.argmax(np.where(band, share, -1.0)))
+        rows.append({'pinion_shaft_d_m': pd, 'gear_shaft_d_m': gd, 'bearing_span_m': span,
+                     'bearing_radial_n_per_m': kb, 'body_width_factor': wf,
+                     'mode_hz': float(f[best]) if band.any() else None,
+                     'mesh_share': float(share[best]) if band.any() else 0.0,
+                     'max_share_any_hz': [float(f[np.argmax(share)]),
+                                          float(share.max())]})
+    rows.sort(key=lambda r: -r['mesh_share'])
+    default = next(r for r in rows if r['pinion_shaft_d_m'] == 0.03
+                   and r['gear_shaft_d_m'] == 0.045 and r['bearing_span_m'] == 0.1
+                   and r['bearing_radial_n_per_m'] == 4e8 and r['body_width_factor'] == 1.0)
+    reaching = [r for r in rows if r['mesh_share'] >= 0.8]
+    return {'variants': len(rows), 'best': rows[:10], 'reaching_0.8': reaching,
+            'closest_to_default_bodies': default}
+
+
+def h5_check(time_step_s: float | None = None) -> dict[str, Any]:
+    """TE harmonics at 30 Hz, load stage 7, healthy and pitted, dynamic vs quasi-static."""
+    from gear_twin_sim.simulation import Simulation, SimulationConfig
+
+    out: dict[str, Any] = {}
+    for pit in ('none', 'paper'):
+        sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit,
+                                          time_step_s=time_step_s, encoders=False))
+        sim.advance(0.1)
+        steps = sim.advance(0.1).steps
+        n = round(0.1 / sim.dt_s)
+        h = mesh_harmonics(steps.te_um[-n:], HUNTING_MESH_PERIODS)
+        angles = np.arange(4800) * 2 * np.pi * 3 / 4800
+        hq = mesh_harmonics(quasi_static_te(sim.mesh, 183.35, angles).te_um,
+                            HUNTING_MESH_PERIODS)
+        out[pit] = {
+            'time_step_s': sim.dt_s,
+            'dynamic_h1_h6_um': h.tolist(), 'quasi_static_h1_h6_um': hq.tolist(),
+            'h5_over_h1_dynamic': float(h[4] / h[0]),
+            'h5_over_h1_quasi_static': float(hq[4] / hq[0]),
+            'h5_stands_out': bool(h[4] > h[3] and h[4] > h[5]
+                                  and h[4] / h[0] >= 2 * hq[4] / hq[0]),
+            'contact_loss_events': steps.contact_loss_events,
+            'partial_loss_steps': int(steps.partial_loss.sum()),
+            'mean_contact_ratio': steps.mean_contact_ratio,
+        }
+    return out
+
+
+def dt_study() -> dict[str, Any]:
+    """Change of mesh harmonics 1..6 when halving dt, at several speeds (load stage 7)."""
+    from gear_twin_sim.simulation import Simulation, SimulationConfig
+
+    def harmonics(dt: float, speed: float, pit: str) -> np.ndarray:
+        sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=speed, pit=pit,
+                                          time_step_s=dt, encoders=False))
+        period = 3.0 / speed
+        sim.advance(period)
+        te = sim.advance(period).steps.te_um[-round(period / dt):]
+        return mesh_harmonics(te, HUNTING_MESH_PERIODS)
+
+    rows = []
+    for speed, pit in ((30.0, 'none'), (30.0, 'paper'), (20.0, 'none'), (45.0, 'none')):
+        for dt in (2e-5, 1e-5, 8e-6, 5e-6):
+            a, b = harmonics(dt, speed, pit), harmonics(dt / 2, speed, pit)
+            rows.append({'speed_hz': speed, 'pit': pit, 'dt_s': dt,
+                         'steps_per_mesh_period': 1.0 / (16 * speed * dt),
+                         'max_change_percent': float(np.max(np.abs(a - b) / b) * 100),
+                         'change_percent_h1_h6': (np.abs(a - b) / b * 100).round(3).tolist()})
+    return {'rows': rows}
+
+
+def main() -> None:
+    """Run one study and print its JSON."""
+    parser = argparse.ArgumentParser(prog='python -m gear_twin_sim.dynamics.studies')
+    parser.add_argument('study', choices=('mode-scan', 'h5', 'dt'))
+    args = parser.parse_args()
+    result = {'mode-scan': mode_scan, 'h5': h5_check, 'dt': dt_study}[args.study]()
+    print(json.dumps(result))
+
+
+if __name__ == '__main__':
+    main()

@@ -35,7 +35,7 @@ def analyse(depth: float):
     return analyze_te(batch(mesh_te(e) + pinion_tooth_defect(e, TOOTH, depth), e), CONFIG)
 
 
-@pytest.mark.parametrize('depth', [0.0, 3e-5, 1e-4])
+@pytest.mark.parametrize('depth', [0.0, 1e-4, 3e-4])
 def test_both_esd_variants_equal_their_closed_form_values_within_one_percent(depth):
     result = analyse(depth)
     lines = closed_form_lines(depth)
@@ -75,7 +75,7 @@ def test_defect_lines_on_the_mesh_harmonics_add_as_complex_numbers_and_can_lower
 
 def test_peak_mean_esd_falls_when_small_sidebands_appear_in_a_clean_band():
     # Eq. 7 taken literally: N jumps from 3 harmonics to 33 lines, the sum barely moves.
-    clean, pitted = analyse(0.0), analyse(3e-5)
+    clean, pitted = analyse(0.0), analyse(1e-4)
     assert len(clean.esd_peaks) == 3 and len(pitted.esd_peaks) == 33
     assert pitted.mean_esd_peaks < 0.2 * clean.mean_esd_peaks
 

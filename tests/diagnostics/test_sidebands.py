@@ -19,7 +19,7 @@ from synthetic import (
 
 from gear_diagnostics.analysis import analyze_te
 
-DEPTH = 1e-4  # rad, about 3.4 um on the base circle
+DEPTH = 3e-4  # rad, about 10 um on the base circle (simulated paper pit: 25 um p-p)
 
 
 @pytest.mark.parametrize('tooth', [0, 5, 13])

@@ -51,3 +51,26 @@ def test_grid_mean_esd_reproduces_fig_14_and_the_peak_variant_does_not(runs):
 
 def test_severity_grows_with_load_as_the_pit_opens_more_contact_loss(runs):
     assert runs[True, 10].location.severity_m > runs[True, 4].location.severity_m
+
+
+@pytest.fixture(scope='module')
+def dynamic():
+    from gear_encoders.reconstruct import reconstruct
+    from gear_twin_sim.simulation import Simulation, SimulationConfig
+
+    out = {}
+    for pit in ('none', 'paper'):
+        simulation = Simulation(SimulationConfig(load_stage=7, pit=pit))
+        chunk = simulation.advance(0.31)  # 9.3 pinion revolutions at 30 Hz
+        config = simulation.rig_config()
+        te = reconstruct(chunk.edges['pinion'], chunk.edges['gear'], config).to_batch()
+        out[pit] = (te, config)
+    return out
+
+
+def test_dynamic_run_through_the_encoders_pit_found_and_15_sidebands_after_baselining(dynamic):
+    healthy = analyze_te(*dynamic['none'])
+    pitted = analyze_te(*dynamic['paper'], baseline=healthy)
+    assert healthy.verdict == 'healthy'
+    assert (pitted.verdict, pitted.faulty_wheel, pitted.faulty_tooth) == ('fault', 'pinion', 0)
+    assert pitted.sidebands['4-5'].count == 15 and pitted.sidebands['5-6'].count == 15

@@ -202,8 +202,13 @@ def analyze_te(
 
     search = native if baseline is None else _excess_amplitude(spectrum, baseline)
     sidebands = sideband_table(search, revs, z1, hunt, normaliser, f_r1, margin=margin)
-    search_peaks = esd_peaks if baseline is None else find_peaks(search, revs, band, hunt, margin)
-    alias_step = esd_mod.mesh_alias_step(z1, facts.pinion_pulses_per_rev)
+    search_peaks = (
+        esd_peaks if baseline is None
+        else find_peaks(search, revs, band, hunt, margin, reference=normaliser)
+    )
+    alias_step = esd_mod.mesh_alias_step(
+        z1, facts.gear_teeth, facts.pinion_pulses_per_rev, facts.gear_pulses_per_rev
+    )
     sideband_ratio = esd_mod.sideband_energy_ratio(
         search_peaks, native, revs, z1, band, alias_step
     )

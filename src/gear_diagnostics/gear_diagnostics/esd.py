@@ -25,6 +25,7 @@ Verdict ("fault" or "healthy"): fault when either
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -75,27 +76,38 @@ def mean_esd_of_peaks(peaks: Peaks, normaliser: float = 1.0) -> float:
     return float(np.mean((peaks.amplitude / normaliser) ** 2))
 
 
-def mesh_alias_step(pinion_teeth: int, pinion_pulses_per_rev: int) -> int:
-    """Order spacing of the aliases of high mesh harmonics, gcd(N1, Z1); 0 if they cover all.
+def mesh_alias_step(
+    pinion_teeth: int, gear_teeth: int, pinion_pulses_per_rev: int, gear_pulses_per_rev: int
+) -> Fraction | None:
+    """Order spacing of the aliases of high mesh harmonics through the two encoders' sampling.
 
-    TE is sampled N1 times per pinion revolution, so a mesh harmonic k Z1 above the Nyquist
-    order N1 / 2 folds to |j N1 - k Z1|: orders that are multiples of gcd(N1, Z1) (4 for
-    2500 lines and 16 teeth). The sharp kinks of a quasi-static TE put visible lines there
-    (3 per harmonic interval for 16 / 2500) on a healthy gear. When gcd = 1 they can fall on
-    any order and cannot be told from sidebands: 0 is returned.
+    Eq. 6 samples the pinion angle N1 times per pinion revolution and the gear angle N2 times
+    per gear revolution (N2 Z1 / Z2 per pinion revolution). Mesh harmonics far above the
+    Nyquist orders fold and mix to orders k Z1 + j N1 + l N2 Z1 / Z2 (j, k, l integers): the
+    multiples of gcd(Z1 Z2, N1 Z2, N2 Z1) / Z2 pinion orders (4/3 for 16/24 with 2500 lines on
+    both shafts). The kinks of the TE at contact changes put measurable lines there on a healthy
+    gear (simulator: up to 4e-3 of the spectrum maximum near 5 Fm). None when that spacing is
+    the hunting grid itself (every line could be an alias and none can be told apart).
+
+    Returns:
+        The spacing in pinion orders, or None.
     """
-    step = math.gcd(int(pinion_teeth), int(pinion_pulses_per_rev))
-    return step if step > 1 else 0
+    z1, z2 = int(pinion_teeth), int(gear_teeth)
+    step = Fraction(
+        math.gcd(z1 * z2, int(pinion_pulses_per_rev) * z2, int(gear_pulses_per_rev) * z1), z2
+    )
+    hunting_step = Fraction(z1, math.lcm(z1, z2))
+    return None if step <= hunting_step else step
 
 
 def sideband_energy_ratio(
     peaks: Peaks, native_amplitude: np.ndarray, record_revs: float, pinion_teeth: int,
-    band_orders: tuple[float, float], alias_step: int = 0,
+    band_orders: tuple[float, float], alias_step: Fraction | None = None,
 ) -> float:
     """Energy of the band's sideband peaks over the energy of its mesh harmonics.
 
-    Peaks on the mesh harmonics and, when ``alias_step`` > 0, on integer orders that are
-    multiples of it (aliased mesh harmonics, see ``mesh_alias_step``) do not count as sidebands.
+    Peaks on the mesh harmonics and, when ``alias_step`` is given, on its multiples (aliased
+    mesh harmonics, see ``mesh_alias_step``) do not count as sidebands.
 
     Args:
         peaks: peaks found in the band (of the record's spectrum, or of its excess over a
@@ -104,11 +116,12 @@ def sideband_energy_ratio(
         record_revs: R.
         pinion_teeth: Z1.
         band_orders: the band, pinion orders.
-        alias_step: gcd(N1, Z1) from ``mesh_alias_step``, 0 to keep every peak.
+        alias_step: spacing from ``mesh_alias_step``, None to keep every peak.
     """
     on_mesh = np.isclose(peaks.order / pinion_teeth, np.rint(peaks.order / pinion_teeth))
-    if alias_step:
-        on_alias = np.isclose(peaks.order / alias_step, np.rint(peaks.order / alias_step))
+    if alias_step is not None:
+        ratio = peaks.order / float(alias_step)
+        on_alias = np.isclose(ratio, np.rint(ratio))
         on_mesh = on_mesh | on_alias
     side = float(np.sum(peaks.amplitude[~on_mesh] ** 2))
     first = int(np.ceil(band_orders[0] / pinion_teeth - 1e-9))

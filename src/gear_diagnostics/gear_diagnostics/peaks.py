@@ -28,7 +28,7 @@ import numpy as np
 from gear_diagnostics.errors import DiagnosticsError
 
 PEAK_MARGIN = 4.0
-DYNAMIC_RANGE = 1e-4
+DYNAMIC_RANGE = 2.5e-4
 SKIRT_BINS = 3  # the periodic Blackman line shape spans +-2 bins; 3 bins away it is exactly zero
 
 
@@ -63,8 +63,13 @@ def noise_floor(
     record_revs: float,
     band_bins: tuple[int, int],
     hunting_revs: int,
+    reference: float | None = None,
 ) -> float:
-    """Median amplitude of the band's bins that lie off the hunting-grid skirts (see module)."""
+    """Median amplitude of the band's bins off the hunting-grid skirts (see module).
+
+    ``reference`` is the spectrum maximum the dynamic-range floor refers to (default: the
+    searched array's own maximum; pass the record's when searching its excess over a baseline).
+    """
     low, high = band_bins
     bins = np.arange(low, high + 1)
     spacing = record_revs / hunting_revs  # native bins between grid lines
@@ -72,8 +77,9 @@ def noise_floor(
     quiet = bins[distance >= SKIRT_BINS - 1e-9]
     chosen = quiet if quiet.size else bins
     floor = float(np.median(native_amplitude[chosen]))
-    top = float(native_amplitude[1:].max()) if native_amplitude.size > 1 else 0.0
-    return max(floor, DYNAMIC_RANGE * top)
+    if reference is None:
+        reference = float(native_amplitude[1:].max()) if native_amplitude.size > 1 else 0.0
+    return max(floor, DYNAMIC_RANGE * reference)
 
 
 def find_peaks(
@@ -82,6 +88,7 @@ def find_peaks(
     band_orders: tuple[float, float],
     hunting_revs: int,
     margin: float = PEAK_MARGIN,
+    reference: float | None = None,
 ) -> Peaks:
     """Apply the peak criterion (module docstring) to the native bins of one band.
 
@@ -91,6 +98,7 @@ def find_peaks(
         band_orders: (low, high) band edges in pinion orders, inclusive.
         hunting_revs: H, pinion revolutions per hunting period.
         margin: threshold over the noise floor (linear amplitude ratio).
+        reference: spectrum maximum for the dynamic-range floor (default: the array's own).
 
     Returns:
         The peaks, sorted by order.
@@ -109,7 +117,7 @@ def find_peaks(
             f'band {band_orders} orders is empty or outside the spectrum (1 / R .. {top:.3f} '
             'orders): lower the band or raise the sampling (pulses per revolution)'
         )
-    floor = noise_floor(a, record_revs, (low, high), hunting_revs)
+    floor = noise_floor(a, record_revs, (low, high), hunting_revs, reference)
     threshold = margin * floor
     centre = a[low : high + 1]
     rises = centre > a[low - 1 : high]

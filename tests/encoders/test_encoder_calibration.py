@@ -8,11 +8,12 @@ from te_analytic import CONFIG, RB1, Harmonics, analytic_run, tick_bound_rad
 
 from gear_encoders.calibration import (
     EncoderCalibration,
+    LineErrors,
     learn_line_errors,
     line_phase,
     without_orders,
 )
-from gear_encoders.errors import CalibrationError
+from gear_encoders.errors import CalibrationError, EncoderDataError
 from gear_encoders.reconstruct import reconstruct
 from gear_twin_sim.encoder_imperfections import EncoderImperfections
 from gear_twin_sim.encoder_model import EncoderModel
@@ -78,3 +79,24 @@ def test_a_too_short_run_cannot_calibrate():
     run = analytic_run(30.0, 0.05)
     with pytest.raises(CalibrationError, match='complete revolutions'):
         learn_line_errors([run.pinion], 'pinion', 2500, 16, 32)
+
+
+def test_a_calibration_survives_json_and_bad_documents_are_rejected(healthy):
+    pinion, gear = _learn(healthy)
+    calibration = EncoderCalibration(pinion, gear)
+    back = EncoderCalibration.from_json(calibration.to_json())
+    np.testing.assert_array_equal(back.pinion.errors_rad, pinion.errors_rad)
+    np.testing.assert_array_equal(back.gear.errors_rad, gear.errors_rad)
+    assert (back.gear.teeth, back.pinion.revolutions) == (24, pinion.revolutions)
+    with pytest.raises(CalibrationError, match='not a gear_twin/encoder_calibration'):
+        EncoderCalibration.from_json('{}')
+    with pytest.raises(CalibrationError, match='not valid JSON'):
+        EncoderCalibration.from_json('{')
+
+
+def test_a_calibration_for_another_line_count_is_rejected(healthy):
+    pinion, gear = _learn(healthy)
+    short = LineErrors('gear', gear.errors_rad[:1000], gear.revolutions, 24)
+    with pytest.raises(EncoderDataError, match='has 1000 lines'):
+        reconstruct(healthy.pinion, healthy.gear, CONFIG,
+                    calibration=EncoderCalibration(pinion, short))

@@ -10,6 +10,7 @@ from te_analytic import CONFIG, RB1, Harmonics, analytic_run, split, tick_bound_
 from gear_encoders.cli import main
 from gear_msgs_py.bag import BagWriter, load_run
 from gear_msgs_py.messages import TrueTeBatch
+from gear_twin_sim.encoder_imperfections import EncoderImperfections
 
 KEYS = {'samples', 'te_mean_um', 'te_rms_um', 'te_peak_to_peak_um', 'error_vs_truth_rms_um',
         'error_vs_truth_max_um', 'gaps', 'missing_edges', 'spurious_edges'}
@@ -72,3 +73,31 @@ def test_a_missing_bag_is_one_error_line_and_exit_2(tmp_path, capsys):
     assert main(['reconstruct', str(tmp_path / 'nothing')]) == 2
     err = capsys.readouterr().err
     assert err.startswith('gear-encoders reconstruct: error: ') and err.count('\n') == 1
+
+
+def _record_run(path, run, duration_s):
+    with BagWriter(path) as bag:
+        bag.write_config(CONFIG, 0)
+        for batch in split(run.pinion, [5000] * 100) + split(run.gear, [5000] * 100):
+            bag.write_edges(batch, 0)
+        t = np.arange(0.0, duration_s, 1e-6)
+        bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, run.te.value(t)), 0)
+
+
+def test_calibrate_then_reconstruct_with_the_calibration_cuts_the_encoder_error(tmp_path, capsys):
+    disk = EncoderImperfections(graduation_error_rms_rad=2e-5, eccentricity_rad=5e-5)
+    disks = {'pinion': disk, 'gear': disk}
+    _record_run(tmp_path / 'healthy', analytic_run(30.0, 0.4, TE, dt_s=4e-6, imperfections=disks,
+                                                   seed=2), 0.4)
+    _record_run(tmp_path / 'later', analytic_run(30.0, 0.3, TE, dt_s=4e-6, theta1_0=2.2,
+                                                 theta2_0=0.9, imperfections=disks, seed=2), 0.3)
+    calibration = tmp_path / 'cal.json'
+    assert main(['calibrate', str(tmp_path / 'healthy'), '--out', str(calibration), '--json']) == 0
+    learnt = json.loads(capsys.readouterr().out)
+    assert learnt['pinion_revolutions'] >= 10 and learnt['gear_revolutions'] >= 6
+    assert main(['reconstruct', str(tmp_path / 'later'), '--json']) == 0
+    raw = json.loads(capsys.readouterr().out)
+    assert main(['reconstruct', str(tmp_path / 'later'), '--json', '--calibration',
+                 str(calibration)]) == 0
+    corrected = json.loads(capsys.readouterr().out)
+    assert corrected['error_vs_truth_rms_um'] <= raw['error_vs_truth_rms_um'] / 5

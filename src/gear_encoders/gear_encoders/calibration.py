@@ -17,13 +17,18 @@ that stream's own synchronous average with the calibration.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gear_encoders.edge_checks import FLAG_SUSPECT, EdgeCleaner
 from gear_encoders.errors import CalibrationError
+
+if TYPE_CHECKING:
+    from gear_msgs_py.rig_config import RigConfig
 
 MIN_REVOLUTIONS = 4
 
@@ -45,6 +50,34 @@ class LineErrors:
     revolutions: int
     teeth: int
 
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for JSON."""
+        return {'encoder': self.encoder, 'errors_rad': self.errors_rad.tolist(),
+                'revolutions': self.revolutions, 'teeth': self.teeth}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LineErrors:
+        """Inverse of to_dict.
+
+        Args:
+            data: dict with keys encoder, errors_rad, revolutions, teeth.
+
+        Returns:
+            The line errors.
+
+        Raises:
+            CalibrationError: keys missing or errors not a finite 1-D list.
+        """
+        try:
+            errors = np.asarray(data['errors_rad'], dtype=np.float64)
+            out = cls(str(data['encoder']), errors, int(data['revolutions']), int(data['teeth']))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CalibrationError(f'line errors need encoder, errors_rad, revolutions, teeth: '
+                                   f'{exc}') from None
+        if errors.ndim != 1 or errors.size == 0 or not np.all(np.isfinite(errors)):
+            raise CalibrationError('line errors_rad must be a non-empty list of finite numbers.')
+        return out
+
 
 @dataclass(frozen=True)
 class EncoderCalibration:
@@ -61,6 +94,50 @@ class EncoderCalibration:
     gear: LineErrors
     pinion_phase: int = 0
     gear_phase: int = 0
+
+    def to_json(self) -> str:
+        """JSON text of both encoders' line errors (phases are per stream, not stored)."""
+        return json.dumps({'schema': 'gear_twin/encoder_calibration', 'version': 1,
+                           'pinion': self.pinion.to_dict(), 'gear': self.gear.to_dict()})
+
+    @classmethod
+    def from_json(cls, text: str) -> EncoderCalibration:
+        """Read a calibration written by to_json (phases 0).
+
+        Args:
+            text: JSON text.
+
+        Returns:
+            The calibration.
+
+        Raises:
+            CalibrationError: not a calibration of this schema.
+        """
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise CalibrationError(f'calibration is not valid JSON: {exc}') from None
+        if not isinstance(data, dict) or data.get('schema') != 'gear_twin/encoder_calibration':
+            raise CalibrationError('not a gear_twin/encoder_calibration JSON document.')
+        return cls(LineErrors.from_dict(data.get('pinion', {})),
+                   LineErrors.from_dict(data.get('gear', {})))
+
+    def aligned_to(self, pinion: Sequence, gear: Sequence, counter_bits: int) -> EncoderCalibration:
+        """The same calibration with the line phases of two new streams (see line_phase).
+
+        Args:
+            pinion: the new pinion stream's EdgeBatch messages.
+            gear: the new gear stream's EdgeBatch messages.
+            counter_bits: counter width.
+
+        Returns:
+            A calibration whose phases point each stream's line 0 at its disk line.
+
+        Raises:
+            CalibrationError: a stream is too short to find its phase.
+        """
+        return replace(self, pinion_phase=line_phase(self.pinion, pinion, counter_bits),
+                       gear_phase=line_phase(self.gear, gear, counter_bits))
 
 
 def _clean_lines(batches: Sequence, encoder: str, counter_bits: int) -> tuple[np.ndarray, ...]:
@@ -167,3 +244,27 @@ def line_phase(reference: LineErrors, batches: Sequence, counter_bits: int) -> i
     # own[l] ~ reference[(l + phase) mod N]; the correlation peaks at that shift
     correlation = np.fft.irfft(np.fft.rfft(reference.errors_rad) * np.conj(np.fft.rfft(own)), n=n)
     return int(np.argmax(correlation))
+
+
+def learn_calibration(pinion: Sequence, gear: Sequence, config: RigConfig) -> EncoderCalibration:
+    """Learn both encoders' line errors from a healthy run (phases 0: the run's own lines).
+
+    Args:
+        pinion: the pinion stream's EdgeBatch messages.
+        gear: the gear stream's EdgeBatch messages.
+        config: rig configuration (tooth counts, lines per revolution, counter width).
+
+    Returns:
+        The calibration.
+
+    Raises:
+        CalibrationError: a stream is too short.
+    """
+    bits = int(config.timer.counter_bits)
+    pair = config.gear_pair
+    learnt = [
+        learn_line_errors(batches, shaft, int(config.encoder(shaft).pulses_per_rev), teeth, bits)
+        for batches, shaft, teeth in ((pinion, 'pinion', pair.pinion_teeth),
+                                      (gear, 'gear', pair.gear_teeth))
+    ]
+    return EncoderCalibration(*learnt)

@@ -2,6 +2,8 @@
 
 Commands:
     gear-encoders reconstruct BAG [--json] [--out BAG2] [--interpolation linear|cubic]
+                              [--calibration CAL.json]
+    gear-encoders calibrate BAG --out CAL.json [--json]   learn line errors from a healthy run
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gear_encoders.calibration import EncoderCalibration, learn_calibration
 from gear_encoders.errors import EncoderDataError
 from gear_encoders.reconstruct import TeResult, reconstruct
 from gear_msgs_py.bag import BagWriter, load_run
@@ -110,9 +113,16 @@ def _reconstruct(args: argparse.Namespace) -> int:
     pinion, gear = run.edge_batches.get('pinion'), run.edge_batches.get('gear')
     if not pinion or not gear:
         raise EncoderDataError(f'bag {args.bag} needs both a pinion and a gear edge stream.')
-    result = reconstruct(pinion, gear, run.config, interpolation=args.interpolation)
+    calibration = None
+    if args.calibration is not None:
+        calibration = EncoderCalibration.from_json(args.calibration.read_text()).aligned_to(
+            pinion, gear, int(run.config.timer.counter_bits))
+    result = reconstruct(pinion, gear, run.config, interpolation=args.interpolation,
+                         calibration=calibration)
     first_tick = int(pinion[0].edge_ticks[0]) if len(pinion[0]) else 0
     info = summary(result, truth_error_um(result, run, first_tick))
+    if calibration is not None:
+        info['calibration_phases'] = [calibration.pinion_phase, calibration.gear_phase]
     if args.out is not None:
         write_result(args.out, run, result, first_tick)
         info['out'] = str(args.out)
@@ -126,6 +136,28 @@ def _reconstruct(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    """Run the calibrate command."""
+    run = load_run(args.bag)
+    pinion, gear = run.edge_batches.get('pinion'), run.edge_batches.get('gear')
+    if not pinion or not gear:
+        raise EncoderDataError(f'bag {args.bag} needs both a pinion and a gear edge stream.')
+    calibration = learn_calibration(pinion, gear, run.config)
+    args.out.write_text(calibration.to_json())
+    info = {
+        'out': str(args.out),
+        'pinion_revolutions': calibration.pinion.revolutions,
+        'gear_revolutions': calibration.gear.revolutions,
+        'pinion_line_error_rms_urad': float(np.sqrt(np.mean(calibration.pinion.errors_rad**2)))
+        * 1e6,
+        'gear_line_error_rms_urad': float(np.sqrt(np.mean(calibration.gear.errors_rad**2))) * 1e6,
+    }
+    print(json.dumps(info) if args.json else
+          f"line errors learnt over {info['pinion_revolutions']} pinion and "
+          f"{info['gear_revolutions']} gear revolutions into {info['out']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The gear-encoders argument parser."""
     parser = argparse.ArgumentParser(prog='gear-encoders', description=__doc__.split('\n')[0])
@@ -136,7 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', type=Path, default=None, help='write the TE stream into this new bag')
     p.add_argument('--interpolation', choices=('linear', 'cubic'), default='linear',
                    help='gear angle interpolation at pinion edges (default: linear, the paper)')
+    p.add_argument('--calibration', type=Path, default=None,
+                   help='apply line errors learnt by `calibrate` (phases found in this bag)')
     p.set_defaults(func=_reconstruct)
+    p = sub.add_parser('calibrate', help='learn per-line encoder errors from a healthy run')
+    p.add_argument('bag', type=Path)
+    p.add_argument('--out', type=Path, required=True, help='calibration JSON to write')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.set_defaults(func=_calibrate)
     return parser
 
 

@@ -8,12 +8,14 @@ bins lying at least 3 native bins away from every hunting-period grid line. Sync
 (and their +-2-bin Blackman skirts) occupy only grid lines and their neighbours, so those bins
 hold non-synchronous content only: noise, transients, speed-unrelated components. When the
 record is too short to leave such bins (fewer than 6 hunting periods) the median of all band
-bins is used. The floor never drops below ``DYNAMIC_RANGE`` (1e-4, -80 dB) x the spectrum
-maximum: deterministic lines that weak are measurement artefacts, not tooth faults. At a
-constant speed the 80 MHz timer quantisation of Eq. 6 is a periodic pattern whose lines sit on
-the hunting grid at ~1e-8 rad (5e-5 of a 3e-4 rad H1), above any noise floor estimated off
-the grid; rounding of a noise-free synthetic record sits lower still. The threshold is thus at
-least 4e-4 of the spectrum maximum (-68 dB).
+bins is used. The floor never drops below ``DYNAMIC_RANGE`` (2.5e-4, -72 dB) x the record's
+spectrum maximum, so the threshold is at least 1e-3 of it (-60 dB): deterministic lines that
+weak are measurement artefacts, not tooth faults, and sit above any floor estimated off the
+grid. Measured: at a constant speed the 80 MHz timer quantisation of Eq. 6 puts lines on the
+hunting grid at ~5e-5 of a 3e-4 rad H1; a healthy simulated run leaves 1e-4 .. 7e-4 lines of
+changing amplitude between a run and its baseline; the simulated paper pit's sidebands are at
+5e-3 .. 8e-3. The reference stays the record's maximum when the searched array is the
+record's excess over a baseline (whose own maximum is much smaller).
 
 The default margin of 4 (12 dB) puts the false-peak rate of Rayleigh-distributed noise bins at
 exp(-(4 x 1.1774)^2 / 2) = 1.5e-5 per bin, i.e. about 0.01 false peaks over [4 Fm, 6 Fm].

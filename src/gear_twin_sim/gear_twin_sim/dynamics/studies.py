@@ -1,8 +1,8 @@
 """Reproducible studies behind docs/dynamic_model.md (each prints one JSON object).
 
-    python -m gear_twin_sim.dynamics.studies mode-scan   # what a ~2400 Hz mesh mode needs
-    python -m gear_twin_sim.dynamics.studies h5          # 5th mesh harmonic at 30 Hz, KS7
-    python -m gear_twin_sim.dynamics.studies dt          # time-step convergence of H1..H6
+python -m gear_twin_sim.dynamics.studies mode-scan   # what a ~2400 Hz mesh mode needs
+python -m gear_twin_sim.dynamics.studies h5          # 5th mesh harmonic at 30 Hz, KS7
+python -m gear_twin_sim.dynamics.studies dt          # time-step convergence of H1..H6
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from te_analytic import CONFIG, Harmonics, analytic_run, split, tick_bound_rad
+from te_analytic import CONFIG, RB1, Harmonics, analytic_run, split, tick_bound_rad
 
 from gear_encoders.counters import unwrap
 from gear_encoders.errors import EncoderDataError
@@ -123,3 +123,15 @@ def test_simulated_missing_and_spurious_edges_are_all_found():
     # the offsets differ (first samples differ), the dynamics must not
     difference = result.te_rad[i_faulty] - clean.te_rad[i_clean]
     assert np.ptp(difference) <= 2.0 * tick_bound_rad(30.0)
+
+
+def test_a_long_signal_dropout_is_counted_over_the_speed_ripple_and_te_after_it_is_unchanged():
+    # 10 um of TE at the mesh frequency makes the gear speed ripple by 0.7 %: the last interval
+    # alone would miscount a 1000-line dropout by several lines; the revolution mean does not.
+    te = Harmonics(480.0, (10e-6 / RB1,), (0.5,))
+    run = analytic_run(30.0, 0.2, te)
+    clean = reconstruct(run.pinion, run.gear, CONFIG)
+    ticks = np.delete(run.gear.edge_ticks, np.arange(5000, 6000))  # same message: no index jump
+    faulty = reconstruct(run.pinion, _with_ticks(run.gear, ticks), CONFIG)
+    assert [(e.kind, e.encoder, e.count) for e in faulty.events] == [('gap', 'gear', 1000)]
+    _assert_unchanged_outside(clean, faulty, allowed=1500 + 3)

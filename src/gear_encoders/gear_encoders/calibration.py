@@ -140,9 +140,11 @@ class EncoderCalibration:
                        gear_phase=line_phase(self.gear, gear, counter_bits))
 
 
-def _clean_lines(batches: Sequence, encoder: str, counter_bits: int) -> tuple[np.ndarray, ...]:
+def _clean_lines(
+    batches: Sequence, encoder: str, pulses_per_rev: int, counter_bits: int
+) -> tuple[np.ndarray, ...]:
     """Unwrapped counts and line numbers of the unsuspected edges of one stream."""
-    cleaner = EdgeCleaner(encoder, counter_bits)
+    cleaner = EdgeCleaner(encoder, counter_bits, pulses_per_rev)
     parts = [cleaner.push(b.first_index, b.edge_ticks) for b in batches]
     ticks = np.concatenate([p.ticks for p in parts])
     lines = np.concatenate([p.lines for p in parts])
@@ -168,7 +170,7 @@ def synchronous_average(
         CalibrationError: fewer than MIN_REVOLUTIONS complete revolutions.
     """
     n = int(pulses_per_rev)
-    ticks, lines = _clean_lines(batches, encoder, counter_bits)
+    ticks, lines = _clean_lines(batches, encoder, n, counter_bits)
     revolutions = int(lines[-1]) // n if lines.size else 0
     times = np.full(revolutions * n + 1, np.nan)
     inside = lines <= revolutions * n

@@ -7,8 +7,10 @@ reference interval T, the last fault-free interval:
 - interval below 0.5 T: two edges compete for one line; the one closer to where the line was
   expected stays and is marked suspect, the other is dropped (spurious; a duplicated edge is the
   0 T case);
-- interval above 1.5 T: round(d / T) - 1 lines gave no edge (missing; above MAX_MISSING it is a
-  gap of unknown cause); the line count skips them, so TE after them is unchanged;
+- interval above 1.5 T: round(d / T_rev) - 1 lines gave no edge (missing; above MAX_MISSING it
+  is a gap of unknown cause), T_rev the mean interval of the last revolution (T before one
+  revolution is known), which averages out the mesh-frequency speed ripple; the line count
+  skips them, so TE after them is unchanged;
 - a jump of the stream index between messages: G edges were lost (gap, a dropped message); the
   line count advances by G + 1.
 The output is the confirmed edges with their line number (counted from the stream's first edge)
@@ -74,12 +76,16 @@ class EdgeEvent:
 
 
 @njit(cache=True)
-def _clean(raw_ticks, first_index, mask, state, out_tick, out_line, out_flag, events):
+def _clean(raw_ticks, first_index, mask, state, ring_tick, ring_line, out_tick, out_line,
+           out_flag, events):
     """Run the edge state machine over one chunk; return (edges confirmed, events written).
 
     The state lives in locals during the loop (registers, not memory) and is written back at
-    the end; raw_ticks[i] has stream index first_index + i.
+    the end; raw_ticks[i] has stream index first_index + i. ring_tick / ring_line hold the
+    confirmed edge of each line slot (line mod ring size): the mean interval over the last
+    revolution, free of the mesh-frequency speed ripple, counts the lines of a long interval.
     """
+    ring = ring_tick.size
     half = mask >> 1
     started, last_raw, last_unwrapped, last_stream = state[0], state[1], state[2], state[3]
     prev_tick, prev_line, prev_flag, has_prev = state[4], state[5], state[6], state[7]
@@ -141,6 +147,11 @@ def _clean(raw_ticks, first_index, mask, state, out_tick, out_line, out_flag, ev
         n_out += 1
         if pend_normal == 1 and pend_flag == 0 and has_prev == 1 and prev_flag == 0:
             reference = pend_tick - prev_tick
+        slot = pend_line % ring
+        revolution_ago = ring_line[slot] == pend_line - ring
+        revolution_ticks = pend_tick - ring_tick[slot]
+        ring_tick[slot] = pend_tick
+        ring_line[slot] = pend_line
         prev_tick = pend_tick
         prev_line = pend_line
         prev_flag = pend_flag
@@ -154,7 +165,9 @@ def _clean(raw_ticks, first_index, mask, state, out_tick, out_line, out_flag, ev
             events[n_ev, 3] = lost
             n_ev += 1
         elif ratio > LONG_RATIO:
-            advance = np.int64(np.rint(ratio))
+            if revolution_ago and ring > 1:
+                ratio = (tick - prev_tick) * ring / revolution_ticks
+            advance = max(np.int64(2), np.int64(np.rint(ratio)))
             events[n_ev, 0] = KIND_MISSING if advance - 1 <= MAX_MISSING else KIND_GAP
             events[n_ev, 1] = pend_stream
             events[n_ev, 2] = s
@@ -192,12 +205,14 @@ class CleanEdges:
 class EdgeCleaner:
     """Stateful cleaner of one encoder's edge stream; feed it EdgeBatch contents in order."""
 
-    def __init__(self, encoder: str, counter_bits: int) -> None:
+    def __init__(self, encoder: str, counter_bits: int, pulses_per_rev: int = 1) -> None:
         """Start an empty stream.
 
         Args:
             encoder: encoder name, for events and checks.
             counter_bits: width of the latched counter.
+            pulses_per_rev: lines per revolution; the lines of a long interval are counted with
+                the mean interval of the last revolution (1: with the last interval only).
 
         Raises:
             EncoderDataError: counter width invalid.
@@ -207,6 +222,8 @@ class EdgeCleaner:
         self._mask = counter_mask(counter_bits)
         self._state = np.zeros(_STATE_SIZE, dtype=np.int64)
         self._held: list[tuple[int, np.ndarray]] = []  # batches before the bootstrap
+        self._ring_tick = np.zeros(max(1, int(pulses_per_rev)), np.int64)
+        self._ring_line = np.full(max(1, int(pulses_per_rev)), -(2**62), np.int64)
         self._next_index: int | None = None
         self.first_raw: int | None = None
 
@@ -275,8 +292,9 @@ class EdgeCleaner:
         events = np.empty((n, 4), np.int64)
         n_out = n_ev = 0
         for first_index, ticks in chunks:
-            done, found = _clean(ticks, first_index, self._mask, self._state, out_tick[n_out:],
-                                 out_line[n_out:], out_flag[n_out:], events[n_ev:])
+            done, found = _clean(ticks, first_index, self._mask, self._state, self._ring_tick,
+                                 self._ring_line, out_tick[n_out:], out_line[n_out:],
+                                 out_flag[n_out:], events[n_ev:])
             n_out += done
             n_ev += found
         return CleanEdges(out_tick[:n_out], out_line[:n_out], out_flag[:n_out],

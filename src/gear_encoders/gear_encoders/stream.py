@@ -111,8 +111,9 @@ class StreamingReconstructor:
         bits = int(config.timer.counter_bits)
         self._bits = bits
         self._frequency_hz = float(config.timer.frequency_hz)
-        self._pinion = EdgeCleaner(self.pinion_encoder.name, bits)
-        self._gear = EdgeCleaner(self.gear_encoder.name, bits)
+        self._pinion = EdgeCleaner(self.pinion_encoder.name, bits,
+                                   self.pinion_encoder.pulses_per_rev)
+        self._gear = EdgeCleaner(self.gear_encoder.name, bits, self.gear_encoder.pulses_per_rev)
         self._behind = 1 if interpolation == CUBIC else 0
         self._gear_shift: int | None = None
         self._g_ticks = np.empty(0, np.int64)

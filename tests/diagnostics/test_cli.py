@@ -94,6 +94,17 @@ def test_windowed_analysis_reproduces_the_whole_record_analysis_of_each_window(t
     assert result['windows'][0]['mean_esd'] == pytest.approx(result['mean_esd'], rel=1e-9)
 
 
+def test_overlapping_windows_follow_the_hop(tmp_path, capsys):
+    e = edges(18)
+    bag = write_te_bag(tmp_path / 'run', batch(mesh_te(e), e))
+    status, out, err = run(capsys, 'analyze', str(bag), '--window-revs', '9', '--hop-revs', '3',
+                           '--json')
+    assert status == 0, err
+    assert len(json.loads(out)['windows']) == 4  # starts at 0, 3, 6, 9 revolutions
+    status, _, err = run(capsys, 'analyze', str(bag), '--window-revs', '9', '--hop-revs', '4')
+    assert status == 2 and 'hunting periods' in err
+
+
 def test_analyze_with_baseline_and_plots(tmp_path, capsys):
     healthy = write_te_bag(tmp_path / 'healthy', batch(mesh_te(E), E))
     pitted = write_te_bag(tmp_path / 'pitted', batch(TRUTH, E))

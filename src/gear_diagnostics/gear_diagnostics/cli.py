@@ -1,13 +1,15 @@
 """``gear-diagnostics``: analyse the TE of recorded runs and compare two runs.
 
-    gear-diagnostics analyze BAG [--baseline BAG0] [--plot DIR] [--window-revs N] [--json]
+    gear-diagnostics analyze BAG [--baseline BAG0] [--plot DIR] [--window-revs N [--hop-revs M]]
+                             [--json]
     gear-diagnostics compare BAG_A BAG_B [--plot FILE.png] [--json]
 
 A bag without a TE stream has its TE reconstructed from the edge streams (gear_encoders, Eq. 6).
 With ``--window-revs N`` the record is cut by ``windowing.split_windows`` into windows of N pinion
-revolutions (whole hunting periods) exactly as the live diagnostics node does, each analysed with
-the run's history (NA4); the JSON then describes the last window and adds ``windows``, the list of
-every window's object. Errors print one line ``gear-diagnostics <cmd>: error: ...`` and exit 2.
+revolutions (whole hunting periods), starting every M revolutions (``--hop-revs``, default N),
+exactly as the live diagnostics node does, each analysed with the run's history (NA4); the JSON
+then describes the last window and adds ``windows``, the list of every window's object.
+Errors print one line ``gear-diagnostics <cmd>: error: ...`` and exit 2.
 """
 
 from __future__ import annotations
@@ -70,15 +72,30 @@ def load_te(path: str | Path) -> tuple[TeBatch, RigConfig]:
 
 
 def analyse_windows(
-    te: TeBatch, config: RigConfig, window_revs: int, baseline: Analysis | None
+    te: TeBatch,
+    config: RigConfig,
+    window_revs: int,
+    baseline: Analysis | None,
+    hop_revs: int | None = None,
 ) -> list[Analysis]:
-    """Analyse consecutive windows of ``window_revs`` pinion revolutions with the run's history.
+    """Analyse the windows of ``window_revs`` pinion revolutions with the run's history.
 
     Raises:
         CliError: the record holds no complete window.
+        RecordError: window or hop not whole hunting periods.
     """
-    samples = window_samples_of_revs(GearFacts.from_config(config), window_revs)
-    windows = split_windows(te, samples)
+    facts = GearFacts.from_config(config)
+    samples = window_samples_of_revs(facts, window_revs)
+    hop = None
+    if hop_revs is not None:
+        periods, rest = divmod(int(hop_revs), facts.hunting_revs)
+        if rest or periods < 1:
+            raise CliError(
+                f'--hop-revs {hop_revs} is not a whole number of hunting periods '
+                f'({facts.hunting_revs} pinion revolutions each)'
+            )
+        hop = periods * facts.hunting_samples
+    windows = split_windows(te, samples, hop)
     if not windows:
         raise CliError(f'the record holds no gap-free window of {window_revs} pinion revolutions')
     analyses: list[Analysis] = []
@@ -132,11 +149,13 @@ def cmd_analyze(args: argparse.Namespace) -> dict[str, Any]:
         base_te, base_config = load_te(args.baseline)
         baseline = analyze_te(base_te, base_config)
     te, config = load_te(args.bag)
+    if args.hop_revs is not None and args.window_revs is None:
+        raise CliError('--hop-revs needs --window-revs')
     if args.window_revs is None:
         analysis = analyze_te(te, config, baseline=baseline)
         result = analysis.to_dict()
     else:
-        analyses = analyse_windows(te, config, args.window_revs, baseline)
+        analyses = analyse_windows(te, config, args.window_revs, baseline, args.hop_revs)
         analysis = analyses[-1]
         result = analysis.to_dict()
         result['windows'] = [a.to_dict() for a in analyses]
@@ -171,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument('--plot', metavar='DIR', help='write PNG figures into DIR')
     analyze.add_argument('--window-revs', type=int, metavar='N',
                          help='analyse windows of N pinion revolutions (whole hunting periods)')
+    analyze.add_argument('--hop-revs', type=int, metavar='M',
+                         help='start a window every M pinion revolutions (default: N)')
     analyze.add_argument('--json', action='store_true', help='print one JSON object')
     analyze.set_defaults(func=cmd_analyze)
     compare = sub.add_parser('compare', help='compare the analyses of two bags')

@@ -167,7 +167,10 @@ class Simulation:
         self.x = qs.x[1].copy()
         self.v = (qs.x[2] - qs.x[0]) / (2.0 * h)
         self.a = (qs.x[2] - 2.0 * qs.x[1] + qs.x[0]) / (h * h)
-        self.p = np.concatenate([qs.p[1], qs.p[0]])  # mesh coordinates at t = 0 and -dt
+        # contact state: p, g and the tangent G at t = 0 (quasi-static: U g = F0 - K_c x)
+        g0 = np.linalg.lstsq(self.system.basis, self.system.force
+                             - self.system.stiffness @ self.x, rcond=None)[0]
+        self.p = np.concatenate([qs.p[1], g0, qs.mesh_moments[1].ravel()])
 
     def _encoders(self) -> tuple[Encoder, Encoder]:
         return (Encoder('pinion', 'pinion', PULSES_PER_REV, self.rig.pinion_encoder_node),

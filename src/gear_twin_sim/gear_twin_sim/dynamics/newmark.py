@@ -129,7 +129,7 @@ def contact_solve(
     line: np.ndarray, axial: np.ndarray, length: np.ndarray, compliance: np.ndarray,
     separation: np.ndarray, radius: np.ndarray, n_cells: int, coefficient: float, offset: float,
     tolerance_m: float, max_iterations: int, g: np.ndarray, w: np.ndarray, k: np.ndarray,
-    pair: np.ndarray, memory: np.ndarray, memory_pair: np.ndarray,
+    pair: np.ndarray, memory: np.ndarray, memory_pair: np.ndarray, moments: np.ndarray,
 ) -> int:
     """Solve p + S g(p) = p_target for the mesh coordinates p (the unilateral contact loop).
 
@@ -162,6 +162,7 @@ def contact_solve(
         memory: (3, max_cells) the previous solve's per-cell w, k and Delta, updated here; it
             only gives the Newton iteration its start value (w + k dDelta).
         memory_pair: the tooth pair each memory column belongs to (-1: none), updated here.
+        moments: out, the tangent G = sum k l c c^T of the last iteration (3 x 3).
 
     Returns:
         Iterations used, negated when the tolerance was not met.
@@ -262,6 +263,7 @@ def contact_solve(
                 memory_pair[c] = pair[c]
             for c in range(n_cells, memory_pair.shape[0]):
                 memory_pair[c] = -1
+            moments[:, :] = big_g
             return it
     return -max_iterations
 
@@ -282,8 +284,9 @@ def run_steps(
 
     Args:
         x, v, acc: displacement, velocity and acceleration (n), updated in place.
-        p: mesh coordinates U^T x of the last two steps (6: current, previous), updated in
-            place; their extrapolation starts the contact loop.
+        p: contact state (15), updated in place: mesh coordinates U^T x (3), the generalised
+            mesh force g (3) and its tangent G (3 x 3, row-major) of the last step; they give
+            the contact loop its start value.
         a_state .. coefficients: NewmarkOperators fields.
         dt_s: time step (s).
         rigid_accel: rigid-body pinion angular acceleration at the end of each step (rad/s^2).
@@ -313,7 +316,13 @@ def run_steps(
     state[2 * n:] = acc
     p_target = np.empty(3)
     p_new = np.empty(3)
-    g = np.zeros(3)
+    rhs_p = np.empty(3)
+    jac_p = np.empty((3, 3))
+    # contact-loop memory carried between steps (and calls) in p: g and the tangent G
+    g = np.empty(3)
+    for r in range(3):
+        g[r] = p[3 + r]
+    moments = p[6:15].reshape(3, 3)
     w = np.zeros(max(max_cells, 1))
     k = np.zeros(max(max_cells, 1))
     seen = np.empty(max(max_cells, 1), dtype=np.int64)
@@ -329,19 +338,29 @@ def run_steps(
                 total += u[i, r] * y[i]
             p_target[r] = total
         nc = n_cells[step]
-        for r in range(3):
-            # linear extrapolation of the last two steps: the contact loop's start value
-            p_new[r] = 2.0 * p[r] - p[3 + r]
-            p[3 + r] = p[r]
+        # start value: the previous step's mesh force linearised about its p (tangent G),
+        # (I + S G) p = p_target - S (g - G p_prev); the loop then only corrects the change
+        for i in range(3):
+            rhs_p[i] = p_target[i]
+            for j in range(3):
+                gp = 0.0
+                for q in range(3):
+                    gp += moments[j, q] * p[q]
+                rhs_p[i] -= s[i, j] * (g[j] - gp)
+                jac_p[i, j] = (1.0 if i == j else 0.0)
+                for q in range(3):
+                    jac_p[i, j] += s[i, q] * moments[q, j]
+        _solve3(jac_p, rhs_p, p_new)
         its = contact_solve(
             p_new, p_target, s, line[step], axial[step], length[step], compliance[step],
             separation[step], radius[step], nc, coefficient, offset, tolerance_m,
-            max_iterations, g, w, k, pair[step], memory, memory_pair,
+            max_iterations, g, w, k, pair[step], memory, memory_pair, moments,
         )
         if its < 0:
             failures += 1
         for r in range(3):
             p[r] = p_new[r]
+            p[3 + r] = g[r]
         for i in range(n):
             x_new = y[i] - (z[i, 0] * g[0] + z[i, 1] * g[1] + z[i, 2] * g[2])
             acc_new = a0 * (x_new - x[i]) - a2 * v[i] - a3 * acc[i]
@@ -432,7 +451,7 @@ def integrate_linear(
     vs = np.empty((steps, n))
     empty = np.zeros((1, 0))
     dofs = np.zeros(4, dtype=np.int64)
-    p = np.zeros(6)
+    p = np.zeros(15)
     for step in range(steps):
         out = np.empty((1, N_OUT))
         run_steps(

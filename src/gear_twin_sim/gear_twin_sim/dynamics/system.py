@@ -160,7 +160,7 @@ class DynamicSystem:
                             history.radius[step], int(history.n_cells[step]), self.coefficient,
                             self.offset, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, g, w, k,
                             history.pair[step], np.zeros((3, max(m, 1))),
-                            np.full(max(m, 1), -1, np.int64))
+                            np.full(max(m, 1), -1, np.int64), np.zeros((3, 3)))
         if its < 0:
             raise SolverError(f'quasi-static contact did not converge at step {step}')
         return p, g, k, its

@@ -120,11 +120,17 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
         else:
             continue
         n_cross = 0
+        pinion_pitted = False
+        gear_pitted = False
         if n_pits > 0:
+            # The (unbounded) line meets a pit footprint only if it crosses its edges.
             n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 0, pinion_tooth, centre,
                                          tan_b, crossings, 0)
+            pinion_pitted = n_cross > 0
+            n_pinion = n_cross
             n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 1, gear_tooth,
                                          loa - centre, -tan_b, crossings, n_cross)
+            gear_pitted = n_cross > n_pinion
             crossings[:n_cross].sort()
         spare = line * slots + per_line
         k = 0
@@ -153,9 +159,10 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
                 e += modification_separation(modifications[1], roll_gear, loa - s_start,
                                              loa - s_end, z, face)
                 e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
-                if n_pits > 0:
+                if pinion_pitted:
                     e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 0,
                                    pinion_tooth, s, z)
+                if gear_pitted:
                     e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 1, gear_tooth,
                                    roll_gear, z)
                 cells_int[C_ACTIVE, c] = 1
@@ -227,7 +234,8 @@ def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray
 
     Finds x with sum_ij w(x - e_ij) l_ij = F_n (Eq. 1 with V^T q = x for pure torsional
     approach, only cells with Delta > 0 loaded: Heaviside of Eq. 4-5), by Newton iteration
-    safeguarded by bisection (the total force is monotone in x).
+    safeguarded by bisection (the total force is monotone and convex in x). Converged when the
+    force balance holds to 1e-10 relative.
 
     Args:
         params: tuple from `MeshModel.kernel_params()`.
@@ -248,8 +256,9 @@ def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray
             low = min(low, cells_float[F_SEPARATION, c])
     if low == np.inf:
         return np.nan
-    # Start from the linearised contact (Lundberg compliance frozen at a reference load),
-    # then bracket: the total force is monotone in x.
+    first_touch = low
+    # Start from the linearised contact (Lundberg compliance frozen at a reference load);
+    # the total force is monotone in x, so Newton steps are kept inside the bracket.
     scalars = params[0]
     coefficient = scalars[S_CONTACT_COEF]
     offset = scalars[S_CONTACT_OFFSET] - 0.5 * math.log(REFERENCE_LOAD_N_PER_M)
@@ -260,37 +269,28 @@ def static_contact_kernel(params, normal_force_n: float, cells_float: np.ndarray
             linear += cells_float[F_LENGTH, c] / (cells_float[F_COMPLIANCE, c]
                                                   + coefficient * (a - 0.5))
     x = low + normal_force_n / linear
-    force, _slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
-                                  stiffness)
-    if force >= normal_force_n:
-        high = x
-    else:
-        step = x - low
-        low = x
-        high = x + step
-        for _ in range(200):
-            force, _slope = _normal_force(params, high, cells_float, cells_int, deflection,
-                                          load, stiffness)
-            if force >= normal_force_n:
-                break
-            low = high
-            step *= 2.0
-            high = high + step
-    for _ in range(200):
-        force, slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
-                                     stiffness)
+    force, slope = _normal_force(params, x, cells_float, cells_int, deflection, load, stiffness)
+    high = np.inf
+    for _ in range(400):
         residual = force - normal_force_n
         if residual > 0.0:
             high = x
         else:
             low = x
         if abs(residual) <= 1e-10 * normal_force_n or high - low < 1e-16:
-            break
-        x_next = x - residual / slope if slope > 0.0 else 0.5 * (low + high)
-        if not low < x_next < high:
-            x_next = 0.5 * (low + high)
+            return x
+        if high == np.inf:
+            # Not bracketed yet. The total force is convex in x (each w(Delta) is), so a Newton
+            # step from the left lands right of the root; without any loaded cell, step out.
+            step_out = x + max(x - first_touch, 1e-7)
+            x_next = x - residual / slope if slope > 0.0 else step_out
+        else:
+            x_next = x - residual / slope if slope > 0.0 else 0.5 * (low + high)
+            if not low < x_next < high:
+                x_next = 0.5 * (low + high)
         x = x_next
-    _normal_force(params, x, cells_float, cells_int, deflection, load, stiffness)
+        force, slope = _normal_force(params, x, cells_float, cells_int, deflection, load,
+                                     stiffness)
     return x
 
 

@@ -145,3 +145,8 @@ def test_an_empty_chunk_gives_an_empty_batch_and_changes_nothing():
     rest = model.push(t[100:], theta[100:], omega[100:])
     np.testing.assert_array_equal(np.concatenate([first.edge_ticks, rest.edge_ticks]),
                                   whole.edge_ticks)
+
+
+def test_imperfections_that_reorder_the_lines_are_rejected():
+    with pytest.raises(EncoderModelError, match='out of order'):
+        EncoderModel(PINION, Timer(), EncoderImperfections(graduation_error_rms_rad=2e-3))

@@ -88,6 +88,12 @@ class EncoderModel:
         self._max_line_error = (
             float(np.max(np.abs(self._graduation))) + self.imperfections.eccentricity_rad
         )
+        one_rev = self.line_angles(np.arange(self._lines + 1, dtype=np.int64))
+        if np.any(np.diff(one_rev) <= 0.0):
+            raise EncoderModelError(
+                f'encoder {encoder.name!r}: the imperfections put lines out of order on the disk; '
+                'graduation errors and eccentricity must stay well below the line pitch.'
+            )
         self._mask = (1 << int(timer.counter_bits)) - 1
         self._last: tuple[float, float, float] | None = None
         self._next_line: int | None = None
@@ -188,7 +194,8 @@ class EncoderModel:
     def _first_line_after(self, theta0: float) -> int:
         """Smallest line crossing number whose edge angle is above theta0."""
         k = int(np.floor((theta0 - self._max_line_error) / self._pitch)) - 1
-        candidates = np.arange(k, k + 4, dtype=np.int64)
+        k_end = int(np.floor((theta0 + self._max_line_error) / self._pitch)) + 3
+        candidates = np.arange(k, k_end, dtype=np.int64)
         above = candidates[self.line_angles(candidates) > theta0]
         return int(above[0])
 

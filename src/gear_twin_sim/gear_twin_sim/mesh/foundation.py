@@ -16,7 +16,7 @@ import numpy as np
 
 from gear_twin_sim.gear_config import GearConfigError, Material
 from gear_twin_sim.mesh.geometry import MeshGeometry
-from gear_twin_sim.mesh.tooth_compliance import load_point, root_half_angle_rad
+from gear_twin_sim.mesh.tooth_compliance import load_point, root_half_angle_rad, tooth_compliance
 
 # Sainsot, Velex & Duverger (2004), Table 1: X*(h_f, theta_f) = A/theta_f^2 + B h_f^2
 # + C h_f/theta_f + D/theta_f + E h_f + F, rows L*, M*, P*, Q*.
@@ -146,8 +146,6 @@ def pair_linear_compliance(geometry: MeshGeometry, materials: tuple[Material, Ma
     Returns:
         Transverse compliance per unit face width, m^2/N.
     """
-    from gear_twin_sim.mesh.tooth_compliance import tooth_compliance
-
     s = np.asarray(line_coord_m, dtype=float)
     total = np.zeros_like(s)
     for member in (0, 1):

@@ -8,7 +8,9 @@ Everything here works on plain numpy arrays so that the dynamic solver can call 
      pit_vertices f8[:, 2])
 
 Cell outputs are fixed-size, padded arrays: `cells_float[F_*, max_cells]` and
-`cells_int[I_*, max_cells]` (`I_ACTIVE` = 1 for a cell on the active flank area).
+`cells_int[C_*, max_cells]` (`C_ACTIVE` = 1 for a cell on the active flank area). Each
+contact line owns `slots_per_line` consecutive slots (regular cells, then spare slots for the
+pieces of cells split at pit edges).
 
 Kinematics (rigid bodies): contact line of tooth pair n lies at
     s_n(z) = r_b1 theta_1 + s_I - n p_b + z tan(beta_b)

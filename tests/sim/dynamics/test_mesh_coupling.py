@@ -116,3 +116,36 @@ def test_chunked_simulation_equals_one_long_run() -> None:
                                   one.true_te.te_rad)
     np.testing.assert_array_equal(np.concatenate([p.steps.te_rad for p in parts]),
                                   one.steps.te_rad)
+
+
+def test_encoder_edges_from_the_step_interpolant_are_far_below_one_tick() -> None:
+    from gear_msgs_py.rig_config import Encoder, Timer
+    from gear_twin_sim.encoder_model import EncoderModel
+
+    sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit='paper',
+                                      encoders=False))
+    steps = sim.advance(0.02).steps
+    fine_timer = Timer(frequency_hz=1e11, counter_bits=32)  # 10 ps ticks
+    encoder = Encoder('pinion', 'pinion', 2500, 3)
+    edges = []
+    for every in (1, 2):
+        batch = EncoderModel(encoder, fine_timer).push(
+            steps.time_s[::every], steps.pinion_encoder_angle_rad[::every],
+            steps.pinion_encoder_speed_rad_s[::every])
+        edges.append(np.unwrap(batch.edge_ticks.astype(float), period=2.0**32) * 1e-11)
+    assert edges[0].size == edges[1].size == 1500
+    # cubic Hermite error ~ dt^4: every second step still lands within 5 % of an 80 MHz tick,
+    # so every step is ~16 x closer
+    assert np.max(np.abs(edges[0] - edges[1])) < 0.05 / 80e6
+
+
+def test_pit_unloads_cells_inside_the_contact_zone_but_never_pulls() -> None:
+    sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit='paper',
+                                      encoders=False))
+    steps = sim.advance(1 / 30).steps  # one pinion revolution: the pitted tooth meshes once
+    assert steps.partial_loss.sum() > 20  # pit cells with Delta <= 0 while others carry load
+    assert not steps.contact_loss.any()
+    assert np.all(steps.mesh_force_n > 0.0)
+    assert steps.mean_contact_ratio == pytest.approx(1.438, abs=0.01)  # DESIGN.md sec. 2
+    healthy = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, encoders=False))
+    assert not healthy.advance(1 / 30).steps.partial_loss.any()

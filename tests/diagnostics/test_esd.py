@@ -2,7 +2,7 @@ import itertools
 
 import numpy as np
 import pytest
-from synthetic import (
+from diag_signals import (
     CONFIG,
     MESH_AMPLITUDES,
     MESH_PHASES,

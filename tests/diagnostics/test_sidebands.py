@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from synthetic import (
+from diag_signals import (
     CONFIG,
     F_R1,
     MESH_AMPLITUDES,

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from synthetic import CONFIG, F_R1, MESH_AMPLITUDES, N1, Z1, batch, edges, mesh_te
+from diag_signals import CONFIG, F_R1, MESH_AMPLITUDES, N1, Z1, batch, edges, mesh_te
 
 from gear_diagnostics.analysis import analyze_te
 from gear_diagnostics.errors import DiagnosticsError, RecordError

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from synthetic import (
+from diag_signals import (
     CONFIG,
     N1,
     Z1,

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from synthetic import CONFIG, N1, batch, edges, mesh_te, pinion_tooth_defect
+from diag_signals import CONFIG, N1, batch, edges, mesh_te, pinion_tooth_defect
 
 from gear_diagnostics.analysis import analyze_te
 from gear_diagnostics.errors import RecordError

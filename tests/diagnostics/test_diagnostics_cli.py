@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 import pytest
-from synthetic import CONFIG, F_R1, N1, Z1, Z2, batch, edges, mesh_te, pinion_tooth_defect
+from diag_signals import CONFIG, F_R1, N1, Z1, Z2, batch, edges, mesh_te, pinion_tooth_defect
 
 from gear_diagnostics.cli import main
 from gear_msgs_py.bag import BagWriter

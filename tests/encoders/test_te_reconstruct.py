@@ -115,3 +115,30 @@ def test_batches_of_the_wrong_encoder_or_counter_width_are_rejected() -> None:
         reconstruct(narrow, run.gear, CONFIG)
     with pytest.raises(EncoderDataError, match='interpolation'):
         reconstruct(run.pinion, run.gear, CONFIG, interpolation='spline')
+
+
+class _DriftingTe(Harmonics):
+    """A mesh harmonic riding on a linear drift of the TE."""
+
+    drift_rad_s = 1e-3
+
+    def value(self, t):
+        return super().value(t) + self.drift_rad_s * t
+
+    def rate(self, t):
+        return super().rate(t) + self.drift_rad_s
+
+
+def test_linear_drift_removal_keeps_the_dynamics_and_removes_only_the_trend():
+    te = _DriftingTe(480.0, (2e-5,), (0.3,))
+    run = analytic_run(30.0, 0.05, te)
+    result = reconstruct(run.pinion, run.gear, CONFIG)
+    t = run.pinion_edge_times(result.edge_index)
+    truth = te.value(t)
+    bound = tick_bound_rad(30.0)
+    # the streaming/batch output keeps the drift (1e-3 rad/s x 0.05 s = 21 w1 Tc) ...
+    kept = result.te_rad - truth
+    assert np.max(np.abs(kept - kept.mean())) <= 1.4 * bound
+    # ... and without_linear_drift removes exactly the least-squares line of the truth
+    expected = truth - np.polyval(np.polyfit(t, truth, 1), t)
+    assert np.max(np.abs(result.without_linear_drift().te_rad - expected)) <= 1.5 * bound

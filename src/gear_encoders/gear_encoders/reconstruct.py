@@ -7,7 +7,7 @@ disagree; the streaming tests check that any chunking gives the same bits.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,6 +50,21 @@ class TeResult:
     def count(self, kind: str) -> int:
         """Number of edges concerned by events of one kind ('missing', 'spurious', 'gap', ...)."""
         return int(sum(event.count for event in self.events if event.kind == kind))
+
+    def without_linear_drift(self) -> TeResult:
+        """The same record with the least-squares line in time removed (whole-record only).
+
+        A slow drift (thermal growth, a speed ramp with an encoder offset) is not dynamics; it
+        can only be estimated on the whole record, so the streaming output keeps it.
+
+        Returns:
+            A copy whose te_rad has zero mean and no linear trend.
+        """
+        if self.te_rad.size < 2:
+            return replace(self, te_rad=self.te_rad - self.te_rad.mean())
+        t = self.time_s - self.time_s.mean()
+        slope = np.dot(t, self.te_rad - self.te_rad.mean()) / np.dot(t, t)
+        return replace(self, te_rad=self.te_rad - self.te_rad.mean() - slope * t)
 
     def to_batch(self) -> TeBatch:
         """The samples as a TeBatch message."""

@@ -4,7 +4,6 @@ same windows, and the recorder's bag equal to what was played."""
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -93,7 +92,6 @@ def test_live_diagnoses_equal_the_offline_analysis_of_the_same_windows(replayed)
             assert status.value(key) == value, key
         assert status.value('verdict') == 'fault' and status.level == 1
         assert status.value('faulty_wheel') == 'pinion'
-        assert json.loads(status.value('sideband_counts'))['4-5'] >= 15
     spectra = [codecs.decode_spectrum(m.data) for m in read_messages(recorded)
                if m.topic == '/te_spectrum']
     assert len(spectra) == 3

@@ -76,6 +76,13 @@ def statuses_live(bag: Path) -> list[str]:
     return [s.message for s in twin_statuses_live(bag)]
 
 
+def _diagnoses_live(bag: Path) -> list:
+    try:
+        return diagnoses(bag)
+    except Exception:  # bag still being written: nothing readable yet
+        return []
+
+
 def twin_statuses_live(bag: Path) -> list:
     try:
         return statuses(bag, 'gear_twin/twin_sim')
@@ -174,8 +181,9 @@ def test_killed_te_node_restarts_resynchronises_and_says_so(healthy_with_restart
 def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_path,
                                                                      ros_env_module):
     replay = tmp_path / 'replayed'
+    expected = diagnoses(pitted)
     graph = GraphRun([RECORDER, DIAGNOSTICS, TE], default_params_file(), parameters={
-        RECORDER.name: {'output': str(replay)},
+        RECORDER.name: {'output': str(replay), 'flush_interval_s': '0.2'},
         DIAGNOSTICS.name: {'window_hunting_periods': str(WINDOW_PERIODS)},
     }, env=ros_env_module, log_dir=tmp_path / 'logs')
     graph.start()
@@ -186,7 +194,9 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
             'topics': '[/rig/config,/encoders/pinion/edges,/encoders/gear/edges]'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-2000:]
-        graph.wait(3.0)
+        deadline = time.monotonic() + 60  # a loaded machine may take a while to catch up
+        while time.monotonic() < deadline and len(_diagnoses_live(replay)) < len(expected):
+            time.sleep(0.5)
     finally:
         graph.stop()
     live = {m.topic: [] for m in read_messages(pitted)}
@@ -200,5 +210,5 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
     keys = ('verdict', 'faulty_wheel', 'faulty_tooth', 'mean_esd', 'sidebands', 'metrics',
             'first_edge_index')
     assert [[s.value(k) for k in keys] for s in diagnoses(replay)] == \
-        [[s.value(k) for k in keys] for s in diagnoses(pitted)]
+        [[s.value(k) for k in keys] for s in expected]
     assert json.loads(diagnoses(replay)[0].value('window_samples')) == WINDOW_PERIODS * 7500

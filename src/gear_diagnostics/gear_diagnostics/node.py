@@ -26,7 +26,7 @@ import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from gear_diagnostics.analysis import Analysis, analyze_te
+from gear_diagnostics.analysis import Analysis, HistoryEntry, analyze_te
 from gear_diagnostics.errors import DiagnosticsError
 from gear_diagnostics.live_windows import WindowAccumulator
 from gear_diagnostics.rig import GearFacts
@@ -39,7 +39,6 @@ from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, r
 
 STATUS_NAME = 'gear_twin/gear_diagnosis'
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
-HISTORY = 100
 PENDING_BATCHES = 2000  # TE batches kept while no config has arrived
 
 
@@ -74,7 +73,7 @@ class DiagnosticsNode(Node):
         self.windows: WindowAccumulator | None = None
         self.baseline: Analysis | None = None
         self.last: Analysis | None = None
-        self.history: list[Analysis] = []
+        self.history: list[HistoryEntry] = []
         self.pending: deque[TeBatch] = deque(maxlen=PENDING_BATCHES)
         self.analysed = 0
         self.spectrum_pub = raw_publisher(self, topics.SPECTRUM)
@@ -135,7 +134,7 @@ class DiagnosticsNode(Node):
             return
         self.analysed += 1
         self.last = analysis
-        self.history = [*self.history, analysis][-HISTORY:]
+        self.history.append(analysis.history_entry())  # NA4's history, as the CLI keeps it
         spectrum = analysis.spectrum
         native = spectrum.native_amplitude
         orders = np.arange(len(native)) / spectrum.record_revs

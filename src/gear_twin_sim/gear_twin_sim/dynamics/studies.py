@@ -84,14 +84,15 @@ def mode_scan() -> dict[str, Any]:
             'closest_to_default_bodies': default}
 
 
-def h5_check(time_step_s: float | None = None) -> dict[str, Any]:
+def h5_check(time_step_s: float | None = None, rig_file: str | None = None) -> dict[str, Any]:
     """TE harmonics at 30 Hz, load stage 7, healthy and pitted, dynamic vs quasi-static."""
     from gear_twin_sim.simulation import Simulation, SimulationConfig
 
     out: dict[str, Any] = {}
     for pit in ('none', 'paper'):
         sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit,
-                                          time_step_s=time_step_s, encoders=False))
+                                          time_step_s=time_step_s, encoders=False,
+                                          rig_file=rig_file))
         sim.advance(0.1)
         steps = sim.advance(0.1).steps
         n = round(0.1 / sim.dt_s)
@@ -136,12 +137,68 @@ def dt_study() -> dict[str, Any]:
     return {'rows': rows}
 
 
+def _toml_value(value: Any) -> str:
+    return json.dumps(value)
+
+
+def variant_toml(pinion_d: float, gear_d: float, span: float, radial: float,
+                 width_factor: float = 1.0) -> str:
+    """Return the TOML text of the default rig changed as in the mode scan."""
+    doc = _variant(load_rig_model().source, pinion_d, gear_d, span, radial, width_factor)
+    lines = [f'# mode-scan variant: pinion seat {pinion_d} m, gear seat {gear_d} m, span {span} m,'
+             f' radial bearings {radial} N/m, gear-body width x{width_factor}']
+    lines += [f'{k} = {_toml_value(v)}' for k, v in doc.items()
+              if not isinstance(v, dict | list)]
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            lines.append(f'[{key}]')
+            lines += [f'{k} = {_toml_value(v)}' for k, v in value.items()]
+        elif isinstance(value, list):
+            for item in value:
+                lines.append(f'[[{key}]]')
+                lines += [f'{k} = {_toml_value(v)}' for k, v in item.items()]
+    return '\n'.join(lines) + '\n'
+
+
+def modes_summary(rig_file: str | None) -> dict[str, Any]:
+    """Return the mode nearest 2400 Hz with the largest mesh share, for a rig file."""
+    from gear_twin_sim.dynamics.modal import modal_analysis
+
+    system = DynamicSystem(load_rig_model(rig_file), MeshModel.from_config(), 183.35)
+    modes = modal_analysis(system)
+    band = np.abs(modes.frequency_hz / TARGET_HZ - 1.0) <= BAND
+    share = np.where(band, modes.mesh_share, -1.0)
+    best = int(np.argmax(share))
+    return {'mode_hz': float(modes.frequency_hz[best]) if band.any() else None,
+            'mesh_share': float(modes.mesh_share[best]) if band.any() else 0.0}
+
+
 def main() -> None:
-    """Run one study and print its JSON."""
+    """Run one study and print its JSON (or write a variant rig file)."""
     parser = argparse.ArgumentParser(prog='python -m gear_twin_sim.dynamics.studies')
-    parser.add_argument('study', choices=('mode-scan', 'h5', 'dt'))
+    parser.add_argument('study', choices=('mode-scan', 'h5', 'dt', 'variant'))
+    parser.add_argument('--rig', help='rig TOML for h5 (default: packaged FZG rig)')
+    parser.add_argument('--pinion-d', type=float, default=0.03)
+    parser.add_argument('--gear-d', type=float, default=0.045)
+    parser.add_argument('--span', type=float, default=0.1)
+    parser.add_argument('--radial', type=float, default=4e8)
+    parser.add_argument('--width-factor', type=float, default=1.0)
+    parser.add_argument('--out', help='variant: TOML file to write')
     args = parser.parse_args()
-    result = {'mode-scan': mode_scan, 'h5': h5_check, 'dt': dt_study}[args.study]()
+    if args.study == 'variant':
+        text = variant_toml(args.pinion_d, args.gear_d, args.span, args.radial,
+                            args.width_factor)
+        if args.out:
+            with open(args.out, 'w') as handle:
+                handle.write(text)
+        else:
+            print(text, end='')
+        return
+    if args.study == 'h5':
+        result = {'rig': args.rig or 'packaged', 'mode_near_2400_hz': modes_summary(args.rig),
+                  **h5_check(rig_file=args.rig)}
+    else:
+        result = {'mode-scan': mode_scan, 'dt': dt_study}[args.study]()
     print(json.dumps(result))
 
 

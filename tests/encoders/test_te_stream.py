@@ -90,3 +90,25 @@ def test_a_stalled_gear_stream_shows_as_pending_pinion_edges():
     assert len(RUN.pinion) - 500 < waiting < len(RUN.pinion) - 400
     stream.push_gear(rest)
     assert stream.pending_edges[0] <= 3
+
+
+def test_a_reconstructor_joining_a_running_stream_numbers_samples_as_from_edge_0():
+    # a te_node restarted mid-run: its samples keep the pinion edge numbering of the stream, so
+    # tooth indices stay right, and its TE equals the whole-record TE up to the fixed offset
+    clean = analytic_run(30.0, 0.1, Harmonics(480.0, (4e-5, 1e-5), (0.0, 2.0)))
+    whole = reconstruct(clean.pinion, clean.gear, CONFIG)
+    late = StreamingReconstructor(CONFIG)
+    pinion_join, gear_join = 3001, 2003
+    te = []
+    for part in split(clean.pinion, [pinion_join])[1:]:
+        te.append(late.push_pinion(part).te)
+    for part in split(clean.gear, [gear_join])[1:]:
+        te.append(late.push_gear(part).te)
+    joined = [t for t in te if len(t)]
+    index = np.concatenate([t.edge_index for t in joined])
+    values = np.concatenate([t.te_rad for t in joined])
+    assert index[0] >= pinion_join
+    at = np.searchsorted(whole.edge_index, index)
+    assert np.array_equal(whole.edge_index[at], index)
+    difference = values - whole.te_rad[at]
+    assert np.ptp(difference) < 1e-12  # a constant: the offset fixed at the first sample

@@ -13,7 +13,9 @@ reference interval T, the last fault-free interval:
   skips them, so TE after them is unchanged;
 - a jump of the stream index between messages: G edges were lost (gap, a dropped message); the
   line count advances by G + 1.
-The output is the confirmed edges with their line number (counted from the stream's first edge)
+The output is the confirmed edges with their line number (the stream index of the first edge
+seen, then counted on: a consumer that joins a running stream, e.g. after a restart, numbers the
+lines as one that saw it from edge 0 did, as long as no edge was missed before it joined)
 and flags. The last edge seen stays pending until the next one confirms it.
 """
 
@@ -102,7 +104,7 @@ def _clean(raw_ticks, first_index, mask, state, ring_tick, ring_line, out_tick, 
             last_unwrapped = raw
             last_stream = s
             pend_tick = raw
-            pend_line = 0
+            pend_line = s  # lines count from the stream's edge 0: a late joiner stays aligned
             pend_flag = 0
             pend_stream = s
             pend_normal = 0
@@ -191,7 +193,8 @@ class CleanEdges:
 
     Attributes:
         ticks: unwrapped counts (int64) from the stream's first latched value.
-        lines: line number of each edge counted from the stream's first edge (int64).
+        lines: line number of each edge: the stream index of the first edge seen, then counted
+            on (int64).
         flags: FLAG_SUSPECT where the edge survived a spurious-edge contest (uint8).
         events: faults detected in this chunk.
     """

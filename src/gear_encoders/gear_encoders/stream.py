@@ -35,7 +35,8 @@ class StreamUpdate:
     """What one push produced.
 
     Attributes:
-        te: new TE samples (edge_index = pinion line i of Eq. 6, from the first pinion edge).
+        te: new TE samples (edge_index = pinion line i of Eq. 6, numbered from the stream's
+            edge 0 even when this reconstructor joined the stream later).
         events: faults found in the pushed batch.
         excluded_edge_index: pinion line numbers whose sample was withheld (affected by a fault or
             before the first gear edges).

@@ -20,17 +20,22 @@ CHUNK_S = 0.05
 REPEATS = 5
 
 
-def main() -> None:
-    config = SimulationConfig(load_stage=7, pinion_speed_hz=30.0)
-    sim = Simulation(config)
+def _timed(sim: Simulation) -> tuple[float, list[float], int]:
     sim.advance(0.002)  # compile / load the numba cache
     walls = []
     for _ in range(REPEATS):
         start = time.perf_counter()
         chunk = sim.advance(CHUNK_S)
         walls.append(time.perf_counter() - start)
-    steps = chunk.steps.time_s.size
-    best = min(walls)
+    return min(walls), walls, chunk.steps.time_s.size
+
+
+def main() -> None:
+    config = SimulationConfig(load_stage=7, pinion_speed_hz=30.0)
+    sim = Simulation(config)
+    best, walls, steps = _timed(sim)
+    pitted_best, _, pitted_steps = _timed(
+        Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit='paper')))
     # the compiled step loop alone (cells precomputed), same state and operators
     n = 4096
     k = sim.step_count + 1 + np.arange(n)
@@ -63,6 +68,8 @@ def main() -> None:
         'cells_us_per_step': cells_s / n * 1e6,
         'newmark_contact_us_per_step': loop_s / n * 1e6,
         'mean_contact_iterations': float(out[:, nm.OUT_ITERATIONS].mean()),
+        'paper_pit_real_time_factor': pitted_steps * sim.dt_s / pitted_best,
+        'paper_pit_us_per_step': pitted_best / pitted_steps * 1e6,
     }))
 
 

@@ -47,7 +47,8 @@ def replayed(tmp_path_factory, ros_env_module):
     try:
         player = subprocess.run(
             node_command(PLAYER, None, parameters={
-                'bag': str(source), 'wait_for_subscribers_s': '30.0', 'min_subscribers': '2'}),
+                'bag': str(source), 'wait_for_subscribers_s': '30.0', 'min_subscribers': '2',
+                'start_delay_s': '1.5'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-3000:]
         graph.wait(3.0)

@@ -50,7 +50,7 @@ def run_graph(tmp: Path, env: dict, pit: str, during=None, sim_s: float = SIM_S,
     graph = GraphRun([RECORDER, DIAGNOSTICS, TE, SIM], default_params_file(), parameters={
         RECORDER.name: {'output': str(bag), 'flush_interval_s': '0.2'},
         SIM.name: {'pit': pit, 'duration_s': str(sim_s), 'real_time': str(real_time).lower(),
-                   'min_subscribers': '2'},
+                   'min_subscribers': '2', 'start_delay_s': '1.5'},
         DIAGNOSTICS.name: {'window_hunting_periods': str(WINDOW_PERIODS)},
     }, env=env, log_dir=tmp / f'logs_{pit}')
     graph.start()
@@ -190,7 +190,7 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
     try:
         player = subprocess.run(node_command(PLAYER, None, parameters={
             'bag': str(pitted), 'rate': '4.0', 'wait_for_subscribers_s': '30.0',
-            'min_subscribers': '2',
+            'min_subscribers': '2', 'start_delay_s': '1.5',
             'topics': '[/rig/config,/encoders/pinion/edges,/encoders/gear/edges]'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-2000:]

@@ -14,6 +14,8 @@ Parameters:
     wait_for_subscribers_s (float): before playing, wait up to this long until every played
         non-latched topic has ``min_subscribers`` subscribers (default 0: do not wait).
     min_subscribers (int): see above (default 1).
+    start_delay_s (float): extra wait before the first message, s (default 0), so that nodes
+        downstream of the played topics (a recorder of their outputs) are connected too.
 """
 
 from __future__ import annotations
@@ -54,6 +56,9 @@ class PlayerNode(Node):
         self.min_subscribers = declare(self, 'min_subscribers', 1,
                                        'subscribers each topic needs before playing', low=1,
                                        high=100, read_only=True)
+        self.start_delay_s = declare(self, 'start_delay_s', 0.0,
+                                     'extra wait after the subscribers are there, s', low=0.0,
+                                     high=600.0, read_only=True)
         if not bag:
             raise ValueError('player: parameter bag is required (-p bag:=PATH)')
         self.wanted = {w.lstrip('/') for w in wanted if w}
@@ -90,6 +95,7 @@ class PlayerNode(Node):
     def _play(self) -> None:
         if self.wait_s > 0:
             self._wait_for_subscribers()
+        time.sleep(self.start_delay_s)  # lets the rest of the graph finish discovery
         first = self.messages[0].t_ns
         while True:
             start = time.monotonic()

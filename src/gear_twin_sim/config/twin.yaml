@@ -14,6 +14,7 @@ twin_sim:
     real_time: true            # pace to the wall clock; false = as fast as possible
     min_subscribers: 1         # wait for te_node on both edge topics before the first step
     wait_for_subscribers_s: 15.0
+    start_delay_s: 1.0         # then let the other nodes finish discovery
 te_node:
   ros__parameters:
     interpolation: linear      # gear-angle interpolation of Eq. 6: linear (paper) | cubic

@@ -22,6 +22,8 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     min_subscribers (int, 0..100, default 0): wait until both edge topics have this many
         subscribers before the first step (so nothing is published into the void).
     wait_for_subscribers_s (float, default 10): longest such wait, s.
+    start_delay_s (float, default 0): extra wait after that, s, so that the rest of the graph
+        (a recorder of TE and diagnoses) is connected too.
     exit_when_done (bool, default false): end the process once duration_s is simulated.
 """
 
@@ -101,7 +103,11 @@ class TwinSimNode(Node):
         self.wait_s = declare(self, 'wait_for_subscribers_s', 10.0,
                               'longest wait for those subscribers, s', low=0.0, high=600.0,
                               read_only=True)
+        self.start_delay_s = declare(self, 'start_delay_s', 0.0,
+                                     'extra wait after the subscribers are there, s', low=0.0,
+                                     high=600.0, read_only=True)
         self.waiting_since: float | None = time.monotonic() if self.min_subscribers else None
+        self.ready_at: float | None = None
         self.exit_when_done = declare(self, 'exit_when_done', False,
                                       'end the process once duration_s is simulated',
                                       read_only=True)
@@ -184,15 +190,20 @@ class TwinSimNode(Node):
         """True until every edge topic has min_subscribers subscribers (or the wait timed out)."""
         if self.waiting_since is None:
             return False
-        ready = all(p.get_subscription_count() >= self.min_subscribers
-                    for p in self.edge_pubs.values())
-        if not ready and time.monotonic() - self.waiting_since < self.wait_s:
+        now = time.monotonic()
+        if self.ready_at is None:
+            ready = all(p.get_subscription_count() >= self.min_subscribers
+                        for p in self.edge_pubs.values())
+            if not ready and now - self.waiting_since < self.wait_s:
+                return True
+            if not ready:
+                self.last_error = f'started without {self.min_subscribers} edge subscribers'
+                self.get_logger().warning(self.last_error)
+            self.ready_at = now
+        if now - self.ready_at < self.start_delay_s:
             return True
-        if not ready:
-            self.last_error = f'started without {self.min_subscribers} edge subscribers'
-            self.get_logger().warning(self.last_error)
         self.waiting_since = None
-        self.wall_start = time.monotonic()
+        self.wall_start = now
         return False
 
     def _done(self) -> bool:

@@ -158,6 +158,7 @@ class Simulation:
         self._history = CellHistory.empty(CHUNK_STEPS, self.mesh.max_cells)
         self._memory = np.zeros((3, self.mesh.max_cells))
         self._memory_pair = np.full(self.mesh.max_cells, -1, np.int64)
+        self._run(0)  # load the compiled step loop now, not inside the first timed chunk
         self._started = False
 
     def _start_quasi_static(self) -> None:
@@ -253,6 +254,7 @@ class Simulation:
         return SimChunk(edges, true_te, steps)
 
     def _run(self, steps: int) -> StepResults:
+        """Integrate ``steps`` steps (0: only load the compiled loop) and return their results."""
         k = self.step_count + 1 + np.arange(steps)
         time = k * self.dt_s
         angles = self.omega * time

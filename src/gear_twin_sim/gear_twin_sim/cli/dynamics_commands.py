@@ -72,6 +72,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     """Run the model in chunks, write config, both edge streams and true TE to a bag."""
     from pathlib import Path
 
+    import numpy as np
+
     from gear_msgs_py.bag import BagWriter
     from gear_twin_sim.simulation import Simulation, SimulationConfig
 
@@ -91,9 +93,15 @@ def run_simulate(args: argparse.Namespace) -> int:
 
         bar = tqdm(total=chunks, unit='chunk', desc='simulate', file=sys.stderr)
     steps = 0
-    start = time.perf_counter()
+    loss_events = 0
+    partial_steps = 0
+    was_lost = False
+    opened = time.perf_counter()
     with BagWriter(out) as bag:
         bag.write_config(sim.rig_config(), 0)
+        # the real-time factor times the running loop (steps, encoders, bag writes), not the
+        # one-off bag set-up and close, which `wall_s` includes
+        start = time.perf_counter()
         for i in range(chunks):
             duration = min(CHUNK_S, args.duration - i * CHUNK_S)
             chunk = sim.advance(duration)
@@ -101,10 +109,17 @@ def run_simulate(args: argparse.Namespace) -> int:
             for batch in chunk.edges.values():
                 bag.write_edges(batch, t_ns)
             bag.write_true_te(chunk.true_te, t_ns)
+            lost = chunk.steps.contact_loss
+            if lost.size:
+                flags = np.concatenate([[was_lost], lost]).astype(int)
+                loss_events += int(np.count_nonzero(np.diff(flags) == 1))
+                was_lost = bool(lost[-1])
+            partial_steps += int(chunk.steps.partial_loss.sum())
             steps = sim.step_count
             if bar is not None:
                 bar.update(1)
-    wall = time.perf_counter() - start
+        wall = time.perf_counter() - start
+    total = time.perf_counter() - opened
     if bar is not None:
         bar.close()
     result = {
@@ -113,6 +128,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         'steps': steps,
         'simulated_s': sim.time_s,
         'bag': str(out),
+        'wall_s': total,
+        'contact_loss_events': loss_events,
+        'partial_contact_loss_steps': partial_steps,
     }
     if args.json:
         print(json.dumps(result))

@@ -127,13 +127,16 @@ def dt_study() -> dict[str, Any]:
         return mesh_harmonics(te, HUNTING_MESH_PERIODS)
 
     rows = []
-    for speed, pit in ((30.0, 'none'), (30.0, 'paper'), (20.0, 'none'), (45.0, 'none')):
-        for dt in (2e-5, 1e-5, 8e-6, 5e-6):
-            a, b = harmonics(dt, speed, pit), harmonics(dt / 2, speed, pit)
-            rows.append({'speed_hz': speed, 'pit': pit, 'dt_s': dt,
-                         'steps_per_mesh_period': 1.0 / (16 * speed * dt),
-                         'max_change_percent': float(np.max(np.abs(a - b) / b) * 100),
-                         'change_percent_h1_h6': (np.abs(a - b) / b * 100).round(3).tolist()})
+    cases = [(speed, pit, dt) for speed, pit in ((30.0, 'none'), (30.0, 'paper'),
+                                                 (20.0, 'none'), (45.0, 'none'))
+             for dt in (2e-5, 1e-5, 8e-6, 5e-6)]
+    cases += [(speed, 'none', 8e-6) for speed in (10.0, 15.0, 25.0, 50.0)]
+    for speed, pit, dt in cases:
+        a, b = harmonics(dt, speed, pit), harmonics(dt / 2, speed, pit)
+        rows.append({'speed_hz': speed, 'pit': pit, 'dt_s': dt,
+                     'steps_per_mesh_period': 1.0 / (16 * speed * dt),
+                     'max_change_percent': float(np.max(np.abs(a - b) / b) * 100),
+                     'change_percent_h1_h6': (np.abs(a - b) / b * 100).round(3).tolist()})
     return {'rows': rows}
 
 

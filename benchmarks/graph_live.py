@@ -23,7 +23,7 @@ import psutil
 
 from gear_msgs_py import codecs
 from gear_msgs_py.bag import read_messages
-from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, SIM, default_params_file
+from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, SIM, TE, default_params_file
 from gear_twin_sim.launcher import GraphRun
 
 WARM_UP_NS = 2_000_000_000  # results of the first 2 s (node start-up, compilation) not counted
@@ -105,6 +105,7 @@ def main() -> None:
         RECORDER.name: {'output': str(bag)},
         SIM.name: {'pit': args.pit, 'duration_s': str(args.seconds), 'min_subscribers': '2',
                    'exit_when_done': 'true'},
+        TE.name: {'min_subscribers': '2'},  # diagnostics and recorder
         DIAGNOSTICS.name: {'window_hunting_periods': '10'},
     }, log_dir=tmp / 'logs')
     graph.start()

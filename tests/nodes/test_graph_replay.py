@@ -41,6 +41,7 @@ def replayed(tmp_path_factory, ros_env_module):
     recorded = tmp / 'recorded'
     graph = GraphRun([RECORDER, DIAGNOSTICS, TE], None, parameters={
         RECORDER.name: {'output': str(recorded), 'flush_interval_s': '0.2'},
+        TE.name: {'min_subscribers': '2'},  # diagnostics and recorder
         DIAGNOSTICS.name: {'window_hunting_periods': '10'},
     }, env=ros_env_module, log_dir=tmp / 'logs')
     graph.start()

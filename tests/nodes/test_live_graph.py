@@ -51,6 +51,7 @@ def run_graph(tmp: Path, env: dict, pit: str, during=None, sim_s: float = SIM_S,
         RECORDER.name: {'output': str(bag), 'flush_interval_s': '0.2'},
         SIM.name: {'pit': pit, 'duration_s': str(sim_s), 'real_time': str(real_time).lower(),
                    'min_subscribers': '2', 'start_delay_s': '1.5'},
+        TE.name: {'min_subscribers': '2'},  # diagnostics and recorder
         DIAGNOSTICS.name: {'window_hunting_periods': str(WINDOW_PERIODS)},
     }, env=env, log_dir=tmp / f'logs_{pit}')
     graph.start()
@@ -184,6 +185,7 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
     expected = diagnoses(pitted)
     graph = GraphRun([RECORDER, DIAGNOSTICS, TE], default_params_file(), parameters={
         RECORDER.name: {'output': str(replay), 'flush_interval_s': '0.2'},
+        TE.name: {'min_subscribers': '2'},
         DIAGNOSTICS.name: {'window_hunting_periods': str(WINDOW_PERIODS)},
     }, env=ros_env_module, log_dir=tmp_path / 'logs')
     graph.start()

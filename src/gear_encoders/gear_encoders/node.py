@@ -12,11 +12,15 @@ Parameters:
     interpolation (str): 'linear' (the paper, default) or 'cubic' gear-angle interpolation.
     status_period_s (float): period of the summary status, s (0.1..60, default 1).
     max_pending_batches (int): edge batches kept while no config has arrived (default 2000).
+    min_subscribers (int): at start-up, hold TE until this many subscribers listen (default 0),
+        so that the diagnostics and a recorder get it from the first sample.
+    wait_for_subscribers_s (float): longest such hold, s (default 15).
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from collections import deque
 from collections.abc import Callable
 
@@ -26,7 +30,7 @@ from gear_encoders.errors import EncoderDataError
 from gear_encoders.stream import StreamingReconstructor, StreamUpdate
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.errors import ContractError
-from gear_msgs_py.messages import DiagnosticStatusData, EdgeBatch
+from gear_msgs_py.messages import DiagnosticStatusData, EdgeBatch, TeBatch
 from gear_msgs_py.rig_config import RigConfig
 from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
 
@@ -48,6 +52,14 @@ class TeNode(Node):
         pending = declare(self, 'max_pending_batches', 2000,
                           'edge batches kept until a config arrives', low=1, high=100000,
                           read_only=True)
+        self.min_subscribers = declare(self, 'min_subscribers', 0,
+                                       'TE subscribers to wait for before publishing', low=0,
+                                       high=100, read_only=True)
+        self.wait_s = declare(self, 'wait_for_subscribers_s', 15.0,
+                              'longest such wait (TE is held meanwhile), s', low=0.0,
+                              high=600.0, read_only=True)
+        self.held_te: list[TeBatch] = []
+        self.holding_since: float | None = None
         self.config: RigConfig | None = None
         self.core: StreamingReconstructor | None = None
         self.pending: deque[EdgeBatch] = deque(maxlen=pending)
@@ -130,13 +142,29 @@ class TeNode(Node):
                                f'{batch.first_index}..: {type(exc).__name__}: {exc}')
             return
         if len(update.te):
-            self.te_pub.publish(codecs.encode_te(update.te))
-            self.counts['te_samples'] += len(update.te)
+            self.publish_te(update.te)
         self.counts['excluded_samples'] += len(update.excluded_edge_index)
         if update.events:
             for event in update.events:
                 self.counts[event.kind] = self.counts.get(event.kind, 0) + 1
             self.report(WARN, '; '.join(e.message for e in update.events[:5]))
+
+    def publish_te(self, te: TeBatch) -> None:
+        """Publish TE, holding it while fewer than min_subscribers listen (start-up only)."""
+        if self.min_subscribers and self.holding_since is not False:
+            now = time.monotonic()
+            self.holding_since = self.holding_since or now
+            ready = self.te_pub.get_subscription_count() >= self.min_subscribers
+            if not ready and now - self.holding_since < self.wait_s:
+                self.held_te.append(te)
+                return
+            if not ready:
+                self.report(WARN, f'publishing TE without {self.min_subscribers} subscribers')
+            self.holding_since = False  # from now on, publish as it comes
+        for batch in [*self.held_te, te]:
+            self.te_pub.publish(codecs.encode_te(batch))
+            self.counts['te_samples'] += len(batch)
+        self.held_te.clear()
 
     # --- diagnostics -------------------------------------------------------------------------
 

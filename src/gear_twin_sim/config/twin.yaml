@@ -18,6 +18,7 @@ twin_sim:
 te_node:
   ros__parameters:
     interpolation: linear      # gear-angle interpolation of Eq. 6: linear (paper) | cubic
+    min_subscribers: 1         # hold TE at start-up until diagnostics_node listens
     status_period_s: 1.0
 diagnostics:
   ros__parameters:

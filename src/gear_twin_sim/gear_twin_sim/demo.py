@@ -21,7 +21,7 @@ from pathlib import Path
 
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.ros_interop import raw_subscription
-from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, default_params_file
+from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, TE, default_params_file
 from gear_twin_sim.launcher import GraphRun
 
 WINDOW_S_AT_30HZ = 1.0  # 10 hunting periods of 16/24 at 30 Hz
@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             RECORDER.name: {'output': str(bag)},
             'twin_sim': {'pit': args.pit, 'duration_s': str(sim_s), 'min_subscribers': '2',
                          'exit_when_done': 'true'},
-            DIAGNOSTICS.name: {'window_hunting_periods': '10'},
+            TE.name: {'min_subscribers': '2'},  # diagnostics and recorder
+        DIAGNOSTICS.name: {'window_hunting_periods': '10'},
         }, log_dir=run_dir / 'logs')
     graph.start()
     try:

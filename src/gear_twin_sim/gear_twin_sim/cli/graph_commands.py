@@ -31,6 +31,7 @@ def _graph(args: argparse.Namespace) -> int:
         overrides.setdefault(RECORDER.name, {})['output'] = str(args.record)
         # te_node and the recorder both subscribe to the edges: wait for both
         overrides.setdefault('twin_sim', {}).setdefault('min_subscribers', '2')
+        overrides.setdefault('te_node', {}).setdefault('min_subscribers', '2')
     run = GraphRun(nodes, args.params or default_params_file(), args.namespace, overrides,
                    log_dir=args.log_dir)
     run.start()

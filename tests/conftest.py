@@ -36,3 +36,14 @@ def ros_env(tmp_path: Path) -> dict[str, str]:
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture(scope='module')
+def ros_env_module(tmp_path_factory) -> dict[str, str]:
+    """Like ``ros_env``, shared by the tests of one module (one graph per module)."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(fresh_domain_id())
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(tmp_path_factory.mktemp('ros_log'))
+    env['PYTHONUNBUFFERED'] = '1'
+    return env

@@ -28,7 +28,7 @@ def _record(path, truth=True, drop=None):
             bag.write_edges(batch, 0)
         if truth:
             t = np.arange(0.0, 0.05, 1e-6)
-            bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, TE.value(t)), 0)
+            bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, TE.value(t), TE.value(t)), 0)
     return run
 
 
@@ -81,7 +81,7 @@ def _record_run(path, run, duration_s):
         for batch in split(run.pinion, [5000] * 100) + split(run.gear, [5000] * 100):
             bag.write_edges(batch, 0)
         t = np.arange(0.0, duration_s, 1e-6)
-        bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, run.te.value(t)), 0)
+        bag.write_true_te(TrueTeBatch(t, 2 * np.pi * 30.0 * t, run.te.value(t), run.te.value(t)), 0)
 
 
 def test_calibrate_then_reconstruct_with_the_calibration_cuts_the_encoder_error(tmp_path, capsys):
@@ -101,3 +101,20 @@ def test_calibrate_then_reconstruct_with_the_calibration_cuts_the_encoder_error(
                  str(calibration)]) == 0
     corrected = json.loads(capsys.readouterr().out)
     assert corrected['error_vs_truth_rms_um'] <= raw['error_vs_truth_rms_um'] / 5
+
+
+def test_reconstruction_of_a_simulated_bag_is_within_the_tick_bound_of_the_encoder_truth(
+        tmp_path, capsys):
+    # issue 5: on the dynamic model's output at 30 Hz, load stage 7,
+    # error_vs_truth_rms_um <= 1.0 x w1 Tc x rb1 (DESIGN.md section 5: 0.080 um)
+    from gear_twin_sim.cli import main as sim_main
+
+    bag = tmp_path / 'sim'
+    assert sim_main(['simulate', '--load-stage', '7', '--speed-hz', '30', '--duration', '0.3',
+                     '--pit', 'paper', '--no-progress', '--out', str(bag)]) == 0
+    capsys.readouterr()
+    assert main(['reconstruct', str(bag), '--json']) == 0
+    info = json.loads(capsys.readouterr().out)
+    rb1 = 0.036 * np.cos(np.radians(20.0))
+    bound_um = 2 * np.pi * 30.0 / 80e6 * rb1 * 1e6
+    assert info['error_vs_truth_rms_um'] <= bound_um

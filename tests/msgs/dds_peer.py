@@ -28,7 +28,7 @@ def samples() -> dict[str, tuple[topics.Topic, object, bytes]]:
         'gear_edges': (topics.GEAR_EDGES, EdgeBatch('gear', 456, ticks[::-1].copy())),
         'te': (topics.TE, TeBatch(np.arange(N), np.linspace(0, 1, N), rng.normal(size=N))),
         'true_te': (topics.TRUE_TE, TrueTeBatch(rng.normal(size=N), rng.normal(size=N),
-                                                rng.normal(size=N))),
+                                                rng.normal(size=N), rng.normal(size=N))),
         'spectrum': (topics.SPECTRUM, Spectrum.of_window(np.arange(1000.0), rng.random(1000), 9)),
         'diagnostics': (topics.DIAGNOSTICS, [DiagnosticStatusData(
             'gear_twin/diagnostics', 1, 'warn', 'fzg', (('verdict', 'fault'),))]),

@@ -37,7 +37,8 @@ def write_run(path: Path, n_batches: int = 10) -> RigConfig:
             writer.write_edges(EdgeBatch('pinion', 750 * i, np.arange(750) + 750 * i), t)
             writer.write_edges(EdgeBatch('gear', 500 * i, np.arange(500) + 500 * i), t)
             writer.write_te(TeBatch(np.arange(3) + 3 * i, np.zeros(3), np.ones(3) * i), t)
-            writer.write_true_te(TrueTeBatch(np.ones(2) * i, np.zeros(2), np.zeros(2)), t)
+            truth = TrueTeBatch(np.ones(2) * i, np.zeros(2), np.zeros(2), np.zeros(2))
+            writer.write_true_te(truth, t)
     return cfg
 
 

@@ -42,7 +42,7 @@ def test_table_kinds_round_trip_bit_exactly(n, data):
     col = lambda: data.draw(hnp.arrays(np.float64, n, elements=finite))  # noqa: E731
     for obj, enc, dec in (
         (TeBatch(idx, col(), col()), codecs.encode_te, codecs.decode_te),
-        (TrueTeBatch(col(), col(), col()), codecs.encode_true_te, codecs.decode_true_te),
+        (TrueTeBatch(col(), col(), col(), col()), codecs.encode_true_te, codecs.decode_true_te),
         (Spectrum(col(), col(), idx), codecs.encode_spectrum, codecs.decode_spectrum),
     ):
         back = dec(enc(obj))

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from gear_encoders.calibration import EncoderCalibration, learn_calibration
 from gear_encoders.errors import EncoderDataError
@@ -33,9 +34,14 @@ TE_MESSAGE_SAMPLES = 12_500  # 0.1 s of pinion edges at 30 Hz and 2500 lines per
 def truth_error_um(result: TeResult, run: RecordedRun, first_tick: int) -> np.ndarray | None:
     """Reconstructed minus true TE (um on the pinion base circle), mean offset removed.
 
-    The encoder model latches floor(t f_timer) of simulated time, so a sample at time_s after
-    the first pinion edge happened at simulated time time_s + first_tick / f_timer; the truth
-    is linearly interpolated there. Samples outside the truth's time span are left out.
+    The truth is the TE at the encoder nodes (the shaft free ends: what the encoders measure,
+    not the TE at the gear bodies). It is stored decimated (every 10th solver step, 12.5 kHz),
+    too coarse to interpolate the mesh mode's ringing; the reconstruction (one sample per pinion
+    edge, 75 kHz at 30 Hz) is therefore interpolated at the truth's sample times instead, by a
+    cubic spline over each gap-free run (linear interpolation would add 0.04 um RMS here). The
+    encoder model latches floor(t f_timer) of simulated time, so a sample at time_s after the
+    first pinion edge happened at simulated time time_s + first_tick / f_timer. Truth samples
+    outside the reconstruction's span, or next to a gap in it, are left out.
 
     Args:
         result: the reconstruction.
@@ -43,16 +49,23 @@ def truth_error_um(result: TeResult, run: RecordedRun, first_tick: int) -> np.nd
         first_tick: latched count of the first pinion edge.
 
     Returns:
-        The error per compared sample, or None when the bag holds no usable ground truth.
+        The error per compared truth sample, or None when the bag holds no usable ground truth.
     """
     truth = run.true_te
-    if truth is None or len(truth) < 2 or result.te_rad.size == 0:
+    if truth is None or len(truth) < 2 or result.te_rad.size < 2:
         return None
     t = result.time_s + first_tick / float(run.config.timer.frequency_hz)
-    inside = (t >= truth.time_s[0]) & (t <= truth.time_s[-1])
-    if not np.any(inside):
+    cuts = np.flatnonzero(np.diff(result.edge_index) != 1) + 1
+    errors = []
+    for run_t, run_te in zip(np.split(t, cuts), np.split(result.te_rad, cuts), strict=True):
+        if run_t.size < 4:
+            continue
+        inside = (truth.time_s >= run_t[0]) & (truth.time_s <= run_t[-1])
+        spline = CubicSpline(run_t, run_te)
+        errors.append(spline(truth.time_s[inside]) - truth.encoder_te_rad[inside])
+    error = np.concatenate(errors) if errors else np.empty(0)
+    if error.size == 0:
         return None
-    error = result.te_rad[inside] - np.interp(t[inside], truth.time_s, truth.te_rad)
     return (error - error.mean()) * result.base_radius_m * 1e6
 
 

@@ -154,13 +154,17 @@ class TrueTeBatch(_Columns):
     Attributes:
         time_s: simulated time, s.
         pinion_angle_rad: rigid-body pinion angle, rad.
-        te_rad: true TE in rad of the pinion.
+        te_rad: true TE at the gear bodies (the mesh), rad of the pinion.
+        encoder_te_rad: true TE at the encoder nodes (the shaft free ends, what the encoders
+            measure), rad of the pinion: te_rad plus the shaft twist in between.
     """
 
     time_s: np.ndarray
     pinion_angle_rad: np.ndarray
     te_rad: np.ndarray
-    COLUMNS = (('time_s', np.float64), ('pinion_angle_rad', np.float64), ('te_rad', np.float64))
+    encoder_te_rad: np.ndarray
+    COLUMNS = (('time_s', np.float64), ('pinion_angle_rad', np.float64), ('te_rad', np.float64),
+               ('encoder_te_rad', np.float64))
 
 
 @dataclass(frozen=True, eq=False)

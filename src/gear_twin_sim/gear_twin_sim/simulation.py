@@ -249,8 +249,10 @@ class Simulation:
             }
         index = np.round(steps.time_s / self.dt_s).astype(np.int64)
         keep = index % self.config.true_te_decimation == 0
-        true_te = TrueTeBatch(time_s=steps.time_s[keep], pinion_angle_rad=steps.pinion_angle_rad[
-            keep], te_rad=steps.te_rad[keep])
+        true_te = TrueTeBatch(time_s=steps.time_s[keep],
+                              pinion_angle_rad=steps.pinion_angle_rad[keep],
+                              te_rad=steps.te_rad[keep],
+                              encoder_te_rad=steps.encoder_te_rad[keep])
         return SimChunk(edges, true_te, steps)
 
     def _run(self, steps: int) -> StepResults:

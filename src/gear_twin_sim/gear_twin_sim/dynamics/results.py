@@ -28,6 +28,9 @@ class StepResults:
         pinion_encoder_angle_rad, gear_encoder_angle_rad: total angles (rigid + elastic) of
             the encoder nodes, each in its own drive direction (rad).
         pinion_encoder_speed_rad_s, gear_encoder_speed_rad_s: their speeds (rad/s).
+        encoder_te_rad: TE seen at the encoder nodes, theta1_enc - (Z2/Z1) theta2_enc less
+            its rigid-body part (pinion rad): what the encoders measure (Sec. 3.2), the gear-body
+            TE plus the shaft twist between the gears and the encoders.
     """
 
     time_s: np.ndarray
@@ -46,6 +49,7 @@ class StepResults:
     gear_encoder_angle_rad: np.ndarray
     pinion_encoder_speed_rad_s: np.ndarray
     gear_encoder_speed_rad_s: np.ndarray
+    encoder_te_rad: np.ndarray
 
     @classmethod
     def from_loop(cls, time_s: np.ndarray, pinion_angle_rad: np.ndarray, out: np.ndarray,
@@ -71,6 +75,8 @@ class StepResults:
             gear_encoder_angle_rad=pinion_angle_rad / ratio - out[:, nm.OUT_GEAR_ANGLE],
             pinion_encoder_speed_rad_s=pinion_speed_rad_s + out[:, nm.OUT_PINION_SPEED],
             gear_encoder_speed_rad_s=pinion_speed_rad_s / ratio - out[:, nm.OUT_GEAR_SPEED],
+            # theta1 + e1 - ratio (theta1 / ratio - e2): the rigid parts cancel exactly
+            encoder_te_rad=out[:, nm.OUT_PINION_ANGLE] + ratio * out[:, nm.OUT_GEAR_ANGLE],
         )
 
     @classmethod

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+from gear_diagnostics import sweep_commands
 from gear_diagnostics.analysis import Analysis, HistoryEntry, analyze_te
 from gear_diagnostics.errors import DiagnosticsError
 from gear_diagnostics.rig import GearFacts
@@ -200,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument('--plot', metavar='FILE.png', help='write the spectra overlay')
     compare.add_argument('--json', action='store_true', help='print one JSON object')
     compare.set_defaults(func=cmd_compare)
+    sweep_commands.register(sub)
     return parser
 
 

@@ -21,7 +21,7 @@ CALLS = 20000
 REPEATS = 7  # best of: the machine is shared, the minimum is the least disturbed run
 
 
-@numba.njit(cache=True)
+@numba.njit
 def _cells_and_loads(params, angles, deflection, cells_float, cells_int, load, stiffness):
     total = 0.0
     for i in range(angles.shape[0]):
@@ -31,7 +31,7 @@ def _cells_and_loads(params, angles, deflection, cells_float, cells_int, load, s
     return total
 
 
-@numba.njit(cache=True)
+@numba.njit
 def _cells_only(params, angles, cells_float, cells_int):
     total = 0
     for i in range(angles.shape[0]):
@@ -39,7 +39,7 @@ def _cells_only(params, angles, cells_float, cells_int):
     return total
 
 
-@numba.njit(cache=True)
+@numba.njit
 def _static_solves(params, angles, force, deflection, cells_float, cells_int, load, stiffness):
     total = 0.0
     for i in range(angles.shape[0]):

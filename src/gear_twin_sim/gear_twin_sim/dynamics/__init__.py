@@ -6,3 +6,9 @@ of Eq. 2 and the rank <= 3 mesh terms of Eq. 4-5), damping (pseudo-modal), modal
 strain-energy shares), newmark (compiled Newmark step loop with the unilateral contact loop),
 results (per-step outputs).
 """
+
+from __future__ import annotations
+
+# The compiled loops embed the mesh kernels: importing the mesh package first drops numba
+# caches that are older than any of the jitted sources (gear_twin_sim.mesh.jit_cache).
+import gear_twin_sim.mesh  # noqa: F401

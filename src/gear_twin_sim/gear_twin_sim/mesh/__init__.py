@@ -54,11 +54,16 @@ Conventions
 
 from __future__ import annotations
 
-from gear_twin_sim.mesh import kernels
-from gear_twin_sim.mesh.cells import CellSet
-from gear_twin_sim.mesh.geometry import MeshGeometry, mesh_geometry
-from gear_twin_sim.mesh.model import MeshModel
-from gear_twin_sim.mesh.static import (
+from gear_twin_sim.mesh.jit_cache import invalidate_stale_caches
+
+# before any kernel is loaded: a cached caller embeds its callees' code (see jit_cache)
+invalidate_stale_caches()
+
+from gear_twin_sim.mesh import kernels  # noqa: E402
+from gear_twin_sim.mesh.cells import CellSet  # noqa: E402
+from gear_twin_sim.mesh.geometry import MeshGeometry, mesh_geometry  # noqa: E402
+from gear_twin_sim.mesh.model import MeshModel  # noqa: E402
+from gear_twin_sim.mesh.static import (  # noqa: E402
     StaticResult,
     StaticSolveError,
     load_stage_torque_nm,

@@ -4,7 +4,7 @@ Everything here works on plain numpy arrays so that the dynamic solver can call 
 @njit step loop. `params` is the tuple returned by `MeshModel.kernel_params()`:
 
     (scalars f8[:], ints i8[:], compliance_table f8[:], modifications f8[2, 8],
-     pitch_pinion f8[Z1], pitch_gear f8[Z2], pit_ints i8[:, 5], pit_floats f8[:, 9],
+     pitch_pinion f8[Z1], pitch_gear f8[Z2], pit_ints i8[:, 5], pit_floats f8[:, 13],
      pit_vertices f8[:, 2])
 
 Cell outputs are fixed-size, padded arrays: `cells_float[F_*, max_cells]` and
@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from gear_twin_sim.mesh.lundberg import REFERENCE_LOAD_N_PER_M, cell_load
-from gear_twin_sim.mesh.pits import pit_depth, pit_edge_crossings
+from gear_twin_sim.mesh.pits import line_meets_pit_box, pit_depth, pit_edge_crossings
 from gear_twin_sim.mesh.separations import modification_separation
 
 # scalars
@@ -125,6 +125,16 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
         pinion_pitted = False
         gear_pitted = False
         if n_pits > 0:
+            # Cheap test first (tooth index, footprint bounding box over the line's clipped
+            # axial range); only a line that passes it pays for the edge crossings and the
+            # per-cell pit depth. A line that fails it has depth 0 and no pit edge on it.
+            axial_low = max(-0.5 * face, z_low)
+            axial_high = min(0.5 * face, z_high)
+            pinion_pitted = line_meets_pit_box(pit_ints, pit_floats, n_pits, 0, pinion_tooth,
+                                               centre, tan_b, axial_low, axial_high)
+            gear_pitted = line_meets_pit_box(pit_ints, pit_floats, n_pits, 1, gear_tooth,
+                                             loa - centre, -tan_b, axial_low, axial_high)
+        if pinion_pitted or gear_pitted:
             # The (unbounded) line meets a pit footprint only if it crosses its edges.
             n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 0, pinion_tooth, centre,
                                          tan_b, crossings, 0)
@@ -133,7 +143,8 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
             n_cross = pit_edge_crossings(pit_ints, pit_vertices, n_pits, 1, gear_tooth,
                                          loa - centre, -tan_b, crossings, n_cross)
             gear_pitted = n_cross > n_pinion
-            crossings[:n_cross].sort()
+            if n_cross > 1:
+                crossings[:n_cross].sort()
         spare = line * slots + per_line
         k = 0
         for j in range(per_line):

@@ -20,9 +20,12 @@ from gear_twin_sim.gear_config import MEMBERS, Pit
 PIT_MEMBER, PIT_TOOTH, PIT_FIRST_VERTEX, PIT_VERTEX_COUNT, PIT_CONTROL_COUNT = range(5)
 PIT_INT_FIELDS = 5
 MAX_CONTROLS = 8
-# Columns of the packed float pit table: depth scale then the Bezier control values.
+# Columns of the packed float pit table: depth scale, the Bezier control values, then the
+# footprint's bounding box (roll min/max, axial min/max) for a cheap test before any edge work.
 PIT_DEPTH_SCALE = 0
-PIT_FLOAT_FIELDS = 1 + MAX_CONTROLS
+PIT_ROLL_MIN, PIT_ROLL_MAX, PIT_AXIAL_MIN, PIT_AXIAL_MAX = range(1 + MAX_CONTROLS,
+                                                                5 + MAX_CONTROLS)
+PIT_FLOAT_FIELDS = 5 + MAX_CONTROLS
 
 
 def bezier(t: np.ndarray, control: tuple[float, ...]) -> np.ndarray:
@@ -45,6 +48,8 @@ def pack_pits(pits: tuple[Pit, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray
         peak = float(np.max(bezier(np.linspace(0.0, 1.0, 2001), pit.bezier_control)))
         floats[i, PIT_DEPTH_SCALE] = pit.max_depth_m / peak
         floats[i, 1:1 + len(pit.bezier_control)] = pit.bezier_control
+        floats[i, PIT_ROLL_MIN], floats[i, PIT_AXIAL_MIN] = polygon.min(axis=0)
+        floats[i, PIT_ROLL_MAX], floats[i, PIT_AXIAL_MAX] = polygon.max(axis=0)
         vertices.append(polygon)
         first += len(polygon)
     return ints, floats, np.concatenate(vertices).reshape(-1, 2)
@@ -92,6 +97,31 @@ def pit_depth(ints: np.ndarray, floats: np.ndarray, vertices: np.ndarray, n_pits
             depth += floats[p, PIT_DEPTH_SCALE] * _bezier_value(
                 floats, p, ints[p, PIT_CONTROL_COUNT], t)
     return depth
+
+
+@numba.njit(cache=True)
+def line_meets_pit_box(ints: np.ndarray, floats: np.ndarray, n_pits: int, member: int,
+                       tooth: int, roll_at_centre_m: float, roll_per_axial: float,
+                       axial_low_m: float, axial_high_m: float) -> bool:
+    """True when the contact line segment may touch a pit footprint of `tooth` of `member`.
+
+    The segment is roll = roll_at_centre + roll_per_axial * z for z in [axial_low, axial_high];
+    it is tested against each footprint's bounding box (inclusive), so False guarantees that no
+    point of the segment lies in a footprint (pit depth 0, no pit edge to split cells at).
+    """
+    for p in range(n_pits):
+        if ints[p, PIT_MEMBER] != member or ints[p, PIT_TOOTH] != tooth:
+            continue
+        z_low = max(axial_low_m, floats[p, PIT_AXIAL_MIN])
+        z_high = min(axial_high_m, floats[p, PIT_AXIAL_MAX])
+        if z_low > z_high:
+            continue
+        roll_a = roll_at_centre_m + roll_per_axial * z_low
+        roll_b = roll_at_centre_m + roll_per_axial * z_high
+        if min(roll_a, roll_b) <= floats[p, PIT_ROLL_MAX] and \
+                max(roll_a, roll_b) >= floats[p, PIT_ROLL_MIN]:
+            return True
+    return False
 
 
 @numba.njit(cache=True)

@@ -3,14 +3,15 @@
 A writer that is killed (SIGKILL) cannot write its index or ``metadata.yaml``; what it flushed is
 still in the MCAP file, and ``gear-bag recover`` (``gear_msgs_py.bag.recovery``) rebuilds a
 complete bag from it. Flushing closes the pending MCAP chunk and hands it to the OS every
-``flush_interval_s`` (1 s by default), which bounds what a kill can lose.
+``flush_interval_s`` (1 s by default) of message log time, which bounds what a kill can lose.
+Flushing follows the messages' log time, not the wall clock, so that the same messages always
+give the same file (a live recorder stamps receive times, so there the two agree).
 """
 
 from __future__ import annotations
 
 import contextlib
 import signal
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -89,7 +90,8 @@ class BagWriter:
     Args:
         path: bag directory to create (must not exist).
         compress: zstd-compress MCAP chunks (transparent to readers).
-        flush_interval_s: close and flush the pending chunk at least this often (wall time).
+        flush_interval_s: close and flush the pending chunk whenever the log time has advanced
+            this much since the last flush (s).
 
     Raises:
         BagError: the bag cannot be created (exists, unwritable).
@@ -108,7 +110,7 @@ class BagWriter:
         except (WriterError, OSError) as exc:
             raise BagError(f'cannot create bag {self.path}: {exc}') from None
         self._connections: dict[str, Any] = {}
-        self._last_flush = time.monotonic()
+        self._last_flush_ns: int | None = None
         self.counts: dict[str, int] = {}
         self.closed = False
 
@@ -153,8 +155,11 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f'cannot write to bag {self.path}: {exc}') from None
         self.counts[name] += 1
-        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+        if self._last_flush_ns is None:
+            self._last_flush_ns = int(t_ns)
+        elif int(t_ns) - self._last_flush_ns >= self.flush_interval_s * 1e9:
             self.flush()
+            self._last_flush_ns = int(t_ns)
 
     def write(self, topic: Topic, data: bytes, t_ns: int) -> None:
         """Write CDR bytes of a contract topic, declaring it with its contract QoS.
@@ -198,7 +203,6 @@ class BagWriter:
                 bio.flush()
         except OSError as exc:
             raise BagError(f'cannot flush bag {self.path}: {exc}') from None
-        self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Write the MCAP summary and metadata.yaml; safe to call twice."""

@@ -25,6 +25,7 @@ from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, TE, default_p
 from gear_twin_sim.launcher import GraphRun
 
 WINDOW_S_AT_30HZ = 1.0  # 10 hunting periods of 16/24 at 30 Hz
+TWIN_STATUS_EVERY_S = 5.0
 
 
 def _listen(windows: int, timeout_s: float, graph: GraphRun) -> int:
@@ -33,7 +34,7 @@ def _listen(windows: int, timeout_s: float, graph: GraphRun) -> int:
 
     rclpy.init()
     node = rclpy.create_node('gear_twin_demo_listener')
-    seen = {'windows': 0}
+    seen = {'windows': 0, 'twin_printed': 0.0}
 
     def on_diagnostics(data: bytes) -> None:
         for status in codecs.decode_diagnostics(data):
@@ -45,11 +46,14 @@ def _listen(windows: int, timeout_s: float, graph: GraphRun) -> int:
                       f"{json.loads(status.value('sideband_counts')).get('4-5')}/"
                       f"{json.loads(status.value('sideband_counts')).get('5-6')}  dominant H"
                       f"{status.value('dominant_harmonic')}", flush=True)
-            elif status.level >= 1 and status.name != 'gear_twin/te_node':
-                print(f'[{status.name}] {status.message}', flush=True)
             elif status.name == 'gear_twin/twin_sim' and status.value('real_time_factor'):
-                print(f"[twin_sim] simulated {status.value('simulated_s')} s, real-time factor "
-                      f"{status.value('real_time_factor')}", flush=True)
+                if time.monotonic() - seen['twin_printed'] >= TWIN_STATUS_EVERY_S:
+                    seen['twin_printed'] = time.monotonic()
+                    print(f"[twin_sim] simulated {status.value('simulated_s')} s, real-time "
+                          f"factor {status.value('real_time_factor')} ({status.message})",
+                          flush=True)
+            elif status.level >= 2:
+                print(f'[{status.name}] {status.message}', flush=True)
 
     sub = raw_subscription(node, topics.DIAGNOSTICS, on_diagnostics)
     end = time.monotonic() + timeout_s

@@ -117,6 +117,8 @@ class DiagnosticsNode(Node):
     def on_te_batch(self, te: TeBatch) -> None:
         """Add TE samples; analyse every window they complete (kept until a config arrives)."""
         if self.windows is None or self.config is None:
+            if not self.pending:
+                self.report(WARN, 'TE arrives before any rig config: kept until one arrives')
             if len(self.pending) == self.pending.maxlen:
                 self.report(WARN, 'TE arrives but no rig config yet: oldest samples dropped')
             self.pending.append(te)

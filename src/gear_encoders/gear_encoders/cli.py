@@ -120,9 +120,21 @@ def write_result(path: Path, run: RecordedRun, result: TeResult, first_tick: int
             bag.write_te(batch, round((t0_s + float(batch.time_s[-1])) * 1e9))
 
 
+def _load_run(args: argparse.Namespace) -> RecordedRun:
+    """Read the bag; say on stderr what was skipped or how it was read (one line each)."""
+    run = load_run(args.bag)
+    notes = [*run.notes, *(f'skipped {s}' for s in run.skipped)]
+    if run.foreign_topics:
+        foreign = ', '.join(sorted(run.foreign_topics))
+        notes.append(f'ignored topics outside the contract: {foreign}')
+    for note in notes:
+        print(f'gear-encoders {args.command}: note: {note}', file=sys.stderr)
+    return run
+
+
 def _reconstruct(args: argparse.Namespace) -> int:
     """Run the reconstruct command."""
-    run = load_run(args.bag)
+    run = _load_run(args)
     pinion, gear = run.edge_batches.get('pinion'), run.edge_batches.get('gear')
     if not pinion or not gear:
         raise EncoderDataError(f'bag {args.bag} needs both a pinion and a gear edge stream.')
@@ -151,7 +163,7 @@ def _reconstruct(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     """Run the calibrate command."""
-    run = load_run(args.bag)
+    run = _load_run(args)
     pinion, gear = run.edge_batches.get('pinion'), run.edge_batches.get('gear')
     if not pinion or not gear:
         raise EncoderDataError(f'bag {args.bag} needs both a pinion and a gear edge stream.')

@@ -24,6 +24,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 
+import numpy as np
 from rclpy.node import Node
 
 from gear_encoders.errors import EncoderDataError
@@ -36,6 +37,7 @@ from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, r
 
 STATUS_NAME = 'gear_twin/te_node'
 RESYNC_NOTES = 5  # summary periods that keep saying the node resynchronised
+SPEED_TOLERANCE = 0.5  # relative deviation of the measured pinion speed that is reported
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
 
 
@@ -49,6 +51,7 @@ class TeNode(Node):
                                      read_only=True)
         period = declare(self, 'status_period_s', 1.0, 'summary status period, s',
                          low=0.1, high=60.0, read_only=True)
+        self.status_period_s = period
         pending = declare(self, 'max_pending_batches', 2000,
                           'edge batches kept until a config arrives', low=1, high=100000,
                           read_only=True)
@@ -67,6 +70,8 @@ class TeNode(Node):
                        'dropped_before_config': 0, 'missing': 0, 'spurious': 0, 'gap': 0,
                        'non_monotonic': 0, 'excluded_samples': 0}
         self.last_problem = ''
+        self.last_edges_at: dict[str, float] = {}  # wall time of each stream's last batch
+        self.speed_off = False  # the pinion's measured speed is far from the configured one
         self.joined_at: dict[str, int] = {}
         self.resync_notes = 0
         self.te_pub = raw_publisher(self, topics.TE)
@@ -124,6 +129,9 @@ class TeNode(Node):
         """Hand one batch to the core; publish TE and report what it found."""
         assert self.core is not None
         self.counts[f'{batch.encoder}_edges'] += len(batch)
+        self.last_edges_at[batch.encoder] = time.monotonic()
+        if batch.encoder == 'pinion':
+            self._check_speed(batch)
         if batch.encoder not in self.joined_at:
             self.joined_at[batch.encoder] = batch.first_index
             if batch.first_index > 0:
@@ -166,6 +174,27 @@ class TeNode(Node):
             self.counts['te_samples'] += len(batch)
         self.held_te.clear()
 
+    def _check_speed(self, batch: EdgeBatch) -> None:
+        """WARN when the pinion turns far from the configured speed (a stop, a reversal).
+
+        A single-channel encoder cannot see the direction: a reversal shows only as the speed
+        falling towards zero and rising again, which this check reports.
+        """
+        assert self.config is not None
+        nominal = self.config.operating_point.pinion_speed_hz
+        if len(batch) < 3 or nominal <= 0:
+            return
+        mask = (1 << batch.counter_bits) - 1
+        period = float(np.median(np.diff(batch.edge_ticks.astype(np.int64)) & mask))
+        lines = self.config.encoder('pinion').pulses_per_rev
+        speed = self.config.timer.frequency_hz / (max(period, 1.0) * lines)
+        off = abs(speed / nominal - 1.0) > SPEED_TOLERANCE
+        if off and not self.speed_off:
+            self.report(WARN, f'pinion turns at {speed:.3g} Hz, the rig config says {nominal:g} Hz'
+                              ' (slowing to a stop or reversing? a single-channel encoder cannot'
+                              ' see the direction)')
+        self.speed_off = off
+
     # --- diagnostics -------------------------------------------------------------------------
 
     def report(self, level: int, message: str) -> None:
@@ -191,6 +220,13 @@ class TeNode(Node):
         if self.resync_notes > 0:
             self.resync_notes -= 1
             self._publish(WARN, self._resync_message())
+            return
+        now = time.monotonic()
+        silent = [f'{name} {now - t:.1f} s' for name, t in sorted(self.last_edges_at.items())
+                  if now - t > self.status_period_s + 0.5]
+        if silent:
+            self._publish(WARN, f'no edges for {", ".join(silent)}: shaft at speed zero or '
+                                'encoder silent')
             return
         problems = sum(self.counts[k] for k in ('bad_messages', 'dropped_before_config',
                                                 'missing', 'spurious', 'gap', 'non_monotonic'))

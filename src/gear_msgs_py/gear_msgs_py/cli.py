@@ -29,7 +29,8 @@ def _info(args: argparse.Namespace) -> int:
     topics: dict[str, dict[str, Any]] = {}
     first = last = None
     config = None
-    for msg in read_messages(args.bag):
+    notes: list[str] = []
+    for msg in read_messages(args.bag, notes):
         entry = topics.setdefault(msg.topic, {
             'type': msg.msgtype,
             'count': 0,
@@ -42,10 +43,17 @@ def _info(args: argparse.Namespace) -> int:
         first = msg.t_ns if first is None else min(first, msg.t_ns)
         last = msg.t_ns if last is None else max(last, msg.t_ns)
         if msg.contract is not None and msg.contract.kind == 'config' and config is None:
-            config = codecs.decode_config(msg.data)
+            try:
+                config = codecs.decode_config(msg.data)
+            except ContractError as exc:
+                notes.append(f'{msg.topic} at {msg.t_ns} ns not decodable: {exc}')
+    foreign = sorted(name for name, t in topics.items() if not t['contract'])
+    if foreign:
+        notes.append(f'topics outside the gear_twin contract: {", ".join(foreign)}')
     info = {
         'bag': str(args.bag),
-        'complete': (Path(args.bag) / 'metadata.yaml').exists(),
+        'complete': ((Path(args.bag) / 'metadata.yaml').exists()
+                     and not any(' is truncated: ' in n for n in notes)),
         'messages': sum(t['count'] for t in topics.values()),
         'duration_s': 0.0 if first is None else (last - first) / 1e9,
         'topics': topics,
@@ -55,6 +63,7 @@ def _info(args: argparse.Namespace) -> int:
             'load_stage': config.operating_point.load_stage,
             'pinion_torque_nm': config.operating_point.pinion_torque_nm,
         },
+        'notes': notes,
     }
     if args.json:
         print(json.dumps(info, indent=2))
@@ -64,6 +73,8 @@ def _info(args: argparse.Namespace) -> int:
         for name, t in topics.items():
             print(f"  {name:32s} {t['type']:40s} {t['count']:8d}  {t['reliability']}/"
                   f"{t['durability']}")
+        for note in notes:
+            print(f'  note: {note}')
     return 0
 
 
@@ -81,7 +92,11 @@ def _recover(args: argparse.Namespace) -> int:
     else:
         total = sum(report.counts.values())
         print(f'recovered {total} messages into {report.output}'
-              + ('' if report.complete_source else f' (source ended early: {report.stopped_by})'))
+              + ('' if report.complete_source else
+                 f' (source ended early: {report.stopped_by}; what the recorder had not flushed'
+                 f' yet, at most its flush_interval_s of recording, is lost)'))
+        for topic, why in report.skipped_topics.items():
+            print(f'  skipped {topic}: {why}')
     return 0
 
 

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from rclpy.node import Node
 
 from gear_msgs_py.bag import BagWriter, terminate_as_exit
+from gear_msgs_py.errors import BagError
 from gear_msgs_py.ros_interop import declare, raw_subscription, run_node
 from gear_msgs_py.topics import ALL_TOPICS, CLOCK
 
@@ -58,7 +59,13 @@ class RecorderNode(Node):
 
     def _writer_for(self, resolved: str) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
-            self.writer.write_raw(resolved, data, self.get_clock().now().nanoseconds)
+            try:
+                self.writer.write_raw(resolved, data, self.get_clock().now().nanoseconds)
+            except BagError as exc:  # disk full, file too large: stop cleanly, keep the bag
+                self.get_logger().error(
+                    f'recording stopped: {exc}; what was flushed before is kept '
+                    f'(gear-bag recover {self.writer.path} rebuilds the bag)')
+                raise SystemExit(1) from None
             self.received[resolved] += 1
 
         return callback
@@ -68,8 +75,11 @@ class RecorderNode(Node):
         raise SystemExit(0)
 
     def close(self) -> None:
-        """Close the bag (index and metadata.yaml written)."""
-        self.writer.close()
+        """Close the bag (index and metadata.yaml written); on a full disk, say how to recover."""
+        try:
+            self.writer.close()
+        except BagError as exc:
+            self.get_logger().error(f'{exc}: run gear-bag recover {self.writer.path}')
 
 
 def main(args: list[str] | None = None) -> int:

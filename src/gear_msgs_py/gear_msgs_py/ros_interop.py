@@ -6,7 +6,9 @@ Only ROS node modules import this (it imports rclpy); cores and offline tools ne
 from __future__ import annotations
 
 import importlib
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -69,7 +71,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until Ctrl-C/SIGTERM, shut down cleanly.
 
     The node's ``close()`` method, if it has one, runs on every exit path (it is where recorders
-    close their bags).
+    close their bags). A ValueError while the node is built (a bad parameter, a missing bag,
+    an existing output) prints one line ``<Node>: error: ...`` and returns 2, no traceback.
     """
     rclpy.init(args=args)
     node = None
@@ -78,6 +81,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:  # a bad parameter or input at start-up: one line, no traceback
+        if node is not None:
+            raise
+        print(f'{Path(sys.argv[0]).name}: error: {exc}', file=sys.stderr)
+        return 2
     except SystemExit as exc:  # a node that decided it is done
         return int(exc.code or 0)
     finally:

@@ -47,11 +47,16 @@ def _mcap_files(path: Path) -> list[Path]:
     return files
 
 
-def read_messages(path: str | Path) -> Iterator[BagMessage]:
+def read_messages(path: str | Path, notes: list[str] | None = None) -> Iterator[BagMessage]:
     """Yield every message of a bag in log-time order.
 
     A bag without metadata.yaml, or whose MCAP lacks its summary, is streamed record by record
     (``gear_msgs_py.bag.recovery.stream_mcap``) as far as it is readable.
+
+    Args:
+        path: bag directory or .mcap file.
+        notes: if given, a sentence is appended for every file that ended early (truncated),
+            saying how many messages were read before the damage.
 
     Raises:
         BagError: the path is not a bag or cannot be read at all.
@@ -78,7 +83,11 @@ def read_messages(path: str | Path) -> Iterator[BagMessage]:
     from gear_msgs_py.bag.recovery import stream_mcap
 
     for file in _mcap_files(path):
-        for rec in stream_mcap(file).messages:
+        streamed = stream_mcap(file)
+        if not streamed.complete and notes is not None:
+            notes.append(f'{file} is truncated: {len(streamed.messages)} messages read, the rest '
+                         f'is lost ({streamed.stopped_by})')
+        for rec in streamed.messages:
             yield _message(rec.topic, rec.msgtype, rec.t_ns, rec.data, rec.qos)
 
 
@@ -148,7 +157,7 @@ def load_run(path: str | Path) -> RecordedRun:
     path = Path(path)
     if path.is_dir() and not (path / 'metadata.yaml').exists():
         notes.append(f'{path} has no metadata.yaml: read by streaming its MCAP file')
-    for msg in read_messages(path):
+    for msg in read_messages(path, notes):
         if msg.contract is None:
             foreign[msg.topic] = foreign.get(msg.topic, 0) + 1
             continue
@@ -166,7 +175,14 @@ def load_run(path: str | Path) -> RecordedRun:
         except (CodecError, ConfigError) as exc:
             skipped.append(f'{msg.topic} at {msg.t_ns} ns: {exc}')
     if not configs:
-        raise BagError(f'bag {path} holds no rig configuration on rig/config')
+        why = ''
+        if skipped:
+            why = f' ({len(skipped)} messages rejected, first: {skipped[0]})'
+        elif foreign:
+            why = f' (only topics outside the gear_twin contract: {", ".join(sorted(foreign))})'
+        elif notes:
+            why = f' ({notes[-1]})'
+        raise BagError(f'bag {path} holds no rig configuration on rig/config{why}')
     if len({c.to_json() for c in configs}) > 1:
         notes.append(f'{len(configs)} different configurations recorded; using the first')
     return RecordedRun(

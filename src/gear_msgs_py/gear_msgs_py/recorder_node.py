@@ -2,8 +2,10 @@
 
 Subscribes with raw=True (no deserialisation) using each topic's contract QoS, so the latched
 config is received by a late recorder too, and writes the bytes with the receive time through
-the contract's BagWriter. The bag is closed on Ctrl-C, SIGTERM and normal ends; a SIGKILL loses
-at most the last ``flush_interval_s`` (recover with ``gear-bag recover BAG``).
+the contract's BagWriter. Each topic is recorded with the QoS its publishers offer (read from the
+graph when its first message arrives), as rosbag2 does, so a replay offers the same QoS. The
+bag is closed on Ctrl-C, SIGTERM and normal ends; a SIGKILL loses at most the last
+``flush_interval_s`` (recover with ``gear-bag recover BAG``).
 
 Parameters:
     output (str): bag directory to create (required to be new). Default ``gear_twin_<time>``.
@@ -19,11 +21,12 @@ import time
 from collections.abc import Callable
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from gear_msgs_py.bag import BagWriter, terminate_as_exit
 from gear_msgs_py.errors import BagError
 from gear_msgs_py.ros_interop import declare, raw_subscription, run_node
-from gear_msgs_py.topics import ALL_TOPICS, CLOCK
+from gear_msgs_py.topics import ALL_TOPICS, CLOCK, Durability, QosSpec, Reliability, Topic
 
 
 class RecorderNode(Node):
@@ -50,15 +53,32 @@ class RecorderNode(Node):
         for name in names:
             topic = by_name[name.lstrip('/')]
             resolved = self.resolve_topic_name(name)
-            self.writer.add_topic(resolved, topic.msgtype, topic.qos)
             self.received[resolved] = 0
-            self._subs.append(raw_subscription(self, topic, self._writer_for(resolved), name))
+            self._subs.append(raw_subscription(self, topic, self._writer_for(resolved, topic),
+                                               name))
         self.get_logger().info(f'recording {len(self._subs)} topics into {output}')
         if duration > 0:
             self._stop = self.create_timer(duration, self._finish)
 
-    def _writer_for(self, resolved: str) -> Callable[[bytes], None]:
+    def offered_qos(self, resolved: str, topic: Topic) -> QosSpec:
+        """The QoS the topic's publishers offer (as rosbag2 records it); the contract's if none."""
+        for info in self.get_publishers_info_by_topic(resolved):
+            profile = info.qos_profile
+            return QosSpec(
+                depth=max(1, int(profile.depth)),
+                reliability=(Reliability.BEST_EFFORT
+                             if profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                             else Reliability.RELIABLE),
+                durability=(Durability.TRANSIENT_LOCAL
+                            if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                            else Durability.VOLATILE),
+            )
+        return topic.qos
+
+    def _writer_for(self, resolved: str, topic: Topic) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
+            if self.received[resolved] == 0:  # first message: the publishers are known now
+                self.writer.add_topic(resolved, topic.msgtype, self.offered_qos(resolved, topic))
             try:
                 self.writer.write_raw(resolved, data, self.get_clock().now().nanoseconds)
             except BagError as exc:  # disk full, file too large: stop cleanly, keep the bag

@@ -29,7 +29,7 @@ from gear_msgs_py.rig_config import (
 from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
 from gear_twin_sim.dynamics.errors import ModelError
-from gear_twin_sim.dynamics.mesh_coupling import CellHistory
+from gear_twin_sim.dynamics.mesh_coupling import CellHistory, contact_events
 from gear_twin_sim.dynamics.results import StepResults
 from gear_twin_sim.dynamics.rig_model import load_rig_model
 from gear_twin_sim.dynamics.system import (
@@ -148,6 +148,8 @@ class Simulation:
         self.damping = modal_damping_matrix(sysm.mass, k_bar, self.rig.modal_damping)
         self.operators = nm.newmark_operators(sysm.mass, self.damping, sysm.stiffness,
                                               sysm.force, sysm.basis, sysm.rigid_mode, self.dt_s)
+        self.sub_steps = nm.sub_step_table(sysm.mass, self.damping, sysm.stiffness, sysm.force,
+                                           sysm.basis, sysm.rigid_mode, self.dt_s)
         self.step_count = 0
         self._requested_s = 0.0
         self._start_quasi_static()
@@ -261,6 +263,8 @@ class Simulation:
         time = k * self.dt_s
         angles = self.omega * time
         h = self.system.cells(angles, self._history)
+        events = contact_events(self.mesh, self.omega * self.step_count * self.dt_s, angles,
+                                nm.SUB_STEPS)
         ops = self.operators
         out = np.empty((steps, nm.N_OUT))
         failures = nm.run_steps(
@@ -269,7 +273,7 @@ class Simulation:
             h.n_cells, h.line, h.axial, h.length, h.compliance, h.separation, h.radius, h.pair,
             self.system.coefficient, self.system.offset, self.system.output_dofs,
             self.system.ratio, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, self._memory,
-            self._memory_pair, out)
+            self._memory_pair, out, events.kernel_args(self.sub_steps.kernel_args()))
         nm.check_failures(failures, steps)
         self.step_count += steps
         return StepResults.from_loop(time, angles, out, self.omega, self.system.ratio,

@@ -147,6 +147,89 @@ def cell_history(mesh: MeshModel, angles_rad: np.ndarray,
     return h
 
 
+@dataclass
+class ContactEvents:
+    """Instants inside steps where a spur contact line enters or leaves the active area.
+
+    A spur line is parallel to the face, so it enters (at the gear tip, s_A) and leaves (at
+    the pinion tip, s_E) the active area all at once: the mesh force jumps at that instant.
+    run_steps splits such a step there (newmark.run_steps).
+
+    Attributes:
+        step: index of the step (in the chunk) containing each event, ascending.
+        sub: sub-step index of the event, 1 .. sub_steps - 1 (the instant in units of
+            dt / sub_steps from the step start, rounded).
+        angle_rad: exact rigid-body pinion angle of each event.
+        before: the packed cells just before each event (one row per event).
+        after: the packed cells just after it.
+    """
+
+    step: np.ndarray
+    sub: np.ndarray
+    angle_rad: np.ndarray
+    before: CellHistory
+    after: CellHistory
+
+    def kernel_args(self, table_args: tuple) -> tuple:
+        """Return the `events` argument of `newmark.run_steps` (with the sub-step table)."""
+        def pack(h: CellHistory) -> tuple:
+            return (h.n_cells, h.line, h.axial, h.length, h.compliance, h.separation, h.radius,
+                    h.pair)
+        return (self.step, self.sub, pack(self.before), pack(self.after), table_args)
+
+
+def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarray,
+                   sub_steps: int) -> ContactEvents:
+    """Find the spur contact-line entries and exits inside the steps ending at ``angles_rad``.
+
+    Pair m's line lies at s = r_b1 theta + s_I - m p_b (mesh.kernels); it is in the active
+    area for s_A <= s <= s_E, so it enters at theta = (s_A - s_I + m p_b) / r_b1 and leaves
+    just after theta = (s_E - s_I + m p_b) / r_b1. A helical line's active length changes
+    continuously (it is clipped at the area's corners): no events.
+
+    Args:
+        mesh: the mesh model.
+        start_angle_rad: rigid-body pinion angle at the start of the first step.
+        angles_rad: rigid-body angles at the ends of the steps (ascending).
+        sub_steps: sub-steps per step (newmark.SUB_STEPS).
+
+    Returns:
+        The events in time order, with the cells on both sides of each.
+    """
+    g = mesh.geometry
+    ends = np.asarray(angles_rad, dtype=float)
+    starts = np.concatenate([[start_angle_rad], ends[:-1]])
+    steps, subs, angles = [], [], []
+    if g.axial_shift_m == 0.0 and ends.size:
+        period = g.base_pitch_m / g.base_radius_m[0]
+        for boundary, leaves in ((g.active_path_m[0], False), (g.active_path_m[1], True)):
+            origin = (boundary - g.pitch_point_m) / g.base_radius_m[0]
+            # entry: the line is in from theta* on, so theta* in (start, end];
+            # exit: it is in up to theta*, so theta* in [start, end)
+            rounding = np.ceil if leaves else np.floor
+            first = rounding((starts - origin) / period) + (0 if leaves else 1)
+            last = rounding((ends - origin) / period) - (1 if leaves else 0)
+            for i in np.flatnonzero(last >= first):
+                for m in range(int(first[i]), int(last[i]) + 1):
+                    angle = origin + m * period
+                    fraction = (angle - starts[i]) / (ends[i] - starts[i])
+                    steps.append(int(i))
+                    subs.append(int(min(max(round(fraction * sub_steps), 1), sub_steps - 1)))
+                    angles.append(angle)
+    order = np.lexsort((np.array(subs, dtype=np.int64), np.array(steps, dtype=np.int64)))
+    step = np.array(steps, dtype=np.int64)[order]
+    sub = np.array(subs, dtype=np.int64)[order]
+    angle = np.array(angles, dtype=float)[order]
+    if angle.size == 0:
+        empty = CellHistory.empty(1, mesh.max_cells)
+        return ContactEvents(step, sub, angle, empty, empty)
+    # just before / after the instant: far below any physical length (3e-11 m on the base
+    # circle), far above the rounding of the angle
+    offset = 1e-9 + 1e-14 * np.abs(angle)
+    return ContactEvents(step, sub, angle, cell_history(mesh, angle - offset),
+                         cell_history(mesh, angle + offset))
+
+
 def contact_law(mesh: MeshModel, lundberg: bool = True) -> tuple[float, float]:
     """Return (c_L, A0) of the cells' load law; c_L = 0 makes the cells linear (no Hertz).
 

@@ -26,9 +26,12 @@ import numba as nb
 import numpy as np
 
 from gear_twin_sim.dynamics.errors import SolverError
+from gear_twin_sim.mesh.lundberg import cell_load
 
 BETA = 0.25
 GAMMA = 0.5
+#: A step is split at a contact-line entry or exit into whole multiples of dt / SUB_STEPS.
+SUB_STEPS = 64
 
 #: Per-step output channels of the compiled loop (columns of the ``out`` array).
 OUT_TE_RAD = 0          # true TE at the gear bodies, pinion rad (theta2 + Z2/Z1 theta5)
@@ -105,6 +108,67 @@ def newmark_operators(
         u=np.ascontiguousarray(basis),
         coefficients=a,
     )
+
+
+@dataclass(frozen=True)
+class SubStepTable:
+    """Operators of the sub-steps k dt / SUB_STEPS, k = 1 .. SUB_STEPS - 1 (row k - 1).
+
+    A step containing a contact-line entry or exit is integrated as two such sub-steps
+    (run_steps); minv_u = M^-1 U turns the jump of the mesh force into the jump of the
+    acceleration at that instant.
+    """
+
+    a_state: np.ndarray       # (SUB_STEPS - 1, n, 3n)
+    y_force: np.ndarray       # (SUB_STEPS - 1, n)
+    y_inertial: np.ndarray    # (SUB_STEPS - 1, n)
+    z: np.ndarray             # (SUB_STEPS - 1, n, 3)
+    s: np.ndarray             # (SUB_STEPS - 1, 3, 3)
+    coefficients: np.ndarray  # (SUB_STEPS - 1, 6)
+    h: np.ndarray             # (SUB_STEPS - 1,) sub-step lengths (s)
+    minv_u: np.ndarray        # (n, 3)
+
+    def kernel_args(self) -> tuple:
+        """Return the arrays in the order `run_steps` unpacks them."""
+        return (self.a_state, self.y_force, self.y_inertial, self.z, self.s, self.coefficients,
+                self.h, self.minv_u)
+
+
+def sub_step_table(
+    mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray,
+    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float, sub_steps: int = SUB_STEPS,
+) -> SubStepTable:
+    """Return the operators of every sub-step length k dt / sub_steps (k = 1 .. sub_steps - 1).
+
+    Args: as `newmark_operators`, plus the number of sub-steps per step.
+
+    Returns:
+        The table `run_steps` uses at contact-line entries and exits.
+    """
+    if sub_steps < 2:
+        raise SolverError(f'sub_steps must be >= 2, got {sub_steps}')
+    ops = [newmark_operators(mass, damping, stiffness, force, basis, rigid_mode,
+                             k * dt_s / sub_steps) for k in range(1, sub_steps)]
+    return SubStepTable(
+        a_state=np.ascontiguousarray(np.stack([o.a_state for o in ops])),
+        y_force=np.ascontiguousarray(np.stack([o.y_force for o in ops])),
+        y_inertial=np.ascontiguousarray(np.stack([o.y_inertial for o in ops])),
+        z=np.ascontiguousarray(np.stack([o.z for o in ops])),
+        s=np.ascontiguousarray(np.stack([o.s for o in ops])),
+        coefficients=np.ascontiguousarray(np.stack([o.coefficients for o in ops])),
+        h=np.array([o.dt_s for o in ops]),
+        minv_u=np.ascontiguousarray(np.linalg.solve(mass, basis)),
+    )
+
+
+def no_events(n_dofs: int) -> tuple:
+    """Return the `events` argument of `run_steps` for a run without contact-line events."""
+    cells = (np.zeros(1, np.int64), *(np.zeros((1, 1)) for _ in range(6)),
+             np.zeros((1, 1), np.int64))
+    table = (np.zeros((1, n_dofs, 3 * n_dofs)), np.zeros((1, n_dofs)), np.zeros((1, n_dofs)),
+             np.zeros((1, n_dofs, 3)), np.zeros((1, 3, 3)), np.zeros((1, 6)), np.ones(1),
+             np.zeros((n_dofs, 3)))
+    return (np.zeros(0, np.int64), np.zeros(0, np.int64), cells, cells, table)
 
 
 @nb.njit(cache=True)
@@ -269,6 +333,114 @@ def contact_solve(
 
 
 @nb.njit(cache=True)
+def cell_forces(
+    p: np.ndarray, n_cells: int, line: np.ndarray, axial: np.ndarray, length: np.ndarray,
+    compliance: np.ndarray, separation: np.ndarray, radius: np.ndarray, pair: np.ndarray,
+    coefficient: float, offset: float, g: np.ndarray, moments: np.ndarray,
+    memory: np.ndarray, memory_pair: np.ndarray,
+) -> None:
+    """Mesh force g and tangent G of a cell set at fixed mesh coordinates p (no contact solve).
+
+    Each cell carries the load of the mesh core's law at Delta = c . p - e (Eq. 1, zero for
+    Delta <= 0); used where the contact set changes at an instant (a spur line entering or
+    leaving the active area), when p is continuous but g jumps.
+
+    Args:
+        p: mesh coordinates (3).
+        n_cells .. pair: the cells (packed, first ``n_cells`` used).
+        coefficient, offset: Lundberg's c_L and A0.
+        g: out, {sum F, sum F s, sum F z} (3).
+        moments: out, G = sum k l c c^T (3 x 3).
+        memory, memory_pair: out, the per-cell start values of the next contact solve.
+    """
+    g[:] = 0.0
+    moments[:, :] = 0.0
+    for c in range(n_cells):
+        delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
+        w, k = cell_load(delta, compliance[c], radius[c], coefficient, offset)
+        memory[0, c] = w
+        memory[1, c] = k
+        memory[2, c] = delta
+        memory_pair[c] = pair[c]
+        fl = w * length[c]
+        kl = k * length[c]
+        g[0] += fl
+        g[1] += fl * line[c]
+        g[2] += fl * axial[c]
+        moments[0, 0] += kl
+        moments[0, 1] += kl * line[c]
+        moments[0, 2] += kl * axial[c]
+        moments[1, 1] += kl * line[c] * line[c]
+        moments[1, 2] += kl * line[c] * axial[c]
+        moments[2, 2] += kl * axial[c] * axial[c]
+    moments[1, 0] = moments[0, 1]
+    moments[2, 0] = moments[0, 2]
+    moments[2, 1] = moments[1, 2]
+    for c in range(n_cells, memory_pair.shape[0]):
+        memory_pair[c] = -1
+
+
+@nb.njit(cache=True)
+def _newmark_step(
+    x: np.ndarray, v: np.ndarray, acc: np.ndarray, state: np.ndarray, p: np.ndarray,
+    g: np.ndarray, moments: np.ndarray, a_state: np.ndarray, y_force: np.ndarray,
+    y_inertial: np.ndarray, z: np.ndarray, s: np.ndarray, u: np.ndarray,
+    coefficients: np.ndarray, h: float, ra: float, nc: int, line: np.ndarray,
+    axial: np.ndarray, length: np.ndarray, compliance: np.ndarray, separation: np.ndarray,
+    radius: np.ndarray, pair: np.ndarray, coefficient: float, offset: float,
+    tolerance_m: float, max_iterations: int, w: np.ndarray, k: np.ndarray,
+    memory: np.ndarray, memory_pair: np.ndarray,
+) -> int:
+    """One Newmark step of length h onto the given end-of-step cells; return the iterations."""
+    n = x.size
+    a0 = coefficients[0]
+    a2 = coefficients[2]
+    a3 = coefficients[3]
+    p_target = np.empty(3)
+    p_new = np.empty(3)
+    rhs_p = np.empty(3)
+    jac_p = np.empty((3, 3))
+    y = np.dot(a_state, state)
+    for i in range(n):
+        y[i] += y_force[i] + ra * y_inertial[i]
+    for r in range(3):
+        total = 0.0
+        for i in range(n):
+            total += u[i, r] * y[i]
+        p_target[r] = total
+    # start value: the previous step's mesh force linearised about its p (tangent G),
+    # (I + S G) p = p_target - S (g - G p_prev); the loop then only corrects the change
+    for i in range(3):
+        rhs_p[i] = p_target[i]
+        for j in range(3):
+            gp = 0.0
+            for q in range(3):
+                gp += moments[j, q] * p[q]
+            rhs_p[i] -= s[i, j] * (g[j] - gp)
+            jac_p[i, j] = (1.0 if i == j else 0.0)
+            for q in range(3):
+                jac_p[i, j] += s[i, q] * moments[q, j]
+    _solve3(jac_p, rhs_p, p_new)
+    its = contact_solve(
+        p_new, p_target, s, line, axial, length, compliance, separation, radius, nc,
+        coefficient, offset, tolerance_m, max_iterations, g, w, k, pair, memory, memory_pair,
+        moments,
+    )
+    for r in range(3):
+        p[r] = p_new[r]
+    for i in range(n):
+        x_new = y[i] - (z[i, 0] * g[0] + z[i, 1] * g[1] + z[i, 2] * g[2])
+        acc_new = a0 * (x_new - x[i]) - a2 * v[i] - a3 * acc[i]
+        v[i] += h * 0.5 * (acc[i] + acc_new)
+        acc[i] = acc_new
+        x[i] = x_new
+        state[i] = x_new
+        state[n + i] = v[i]
+        state[2 * n + i] = acc_new
+    return its
+
+
+@nb.njit(cache=True)
 def run_steps(
     x: np.ndarray, v: np.ndarray, acc: np.ndarray, p: np.ndarray,
     a_state: np.ndarray, y_force: np.ndarray,
@@ -278,9 +450,16 @@ def run_steps(
     compliance: np.ndarray, separation: np.ndarray, radius: np.ndarray, pair: np.ndarray,
     coefficient: float, offset: float, dofs: np.ndarray, ratio: float,
     tolerance_m: float, max_iterations: int, memory: np.ndarray, memory_pair: np.ndarray,
-    out: np.ndarray,
+    out: np.ndarray, events: tuple,
 ) -> int:
     """Advance the state (x, v, acc, p) by ``out.shape[0]`` Newmark steps (compiled hot loop).
+
+    A step inside which a spur contact line enters or leaves the active area (a jump of the
+    mesh force at one instant) is split at that instant: a sub-step onto the cells just before
+    it, the jump of the mesh force at fixed displacement (acc -= M^-1 U dg, so that the
+    equilibrium holds on both sides), and a sub-step onto the step-end cells. Sub-steps are
+    whole multiples of dt / SUB_STEPS (operators precomputed), so the instant is placed within
+    dt / SUB_STEPS instead of being moved to the step end.
 
     Args:
         x, v, acc: displacement, velocity and acceleration (n), updated in place.
@@ -301,75 +480,90 @@ def run_steps(
         memory, memory_pair: per-cell start values of the Lundberg solves (contact_solve),
             part of the state: keep them between calls.
         out: (steps, N_OUT) per-step outputs, filled.
+        events: `ContactEvents.kernel_args(table)` (mesh_coupling): event steps (sorted),
+            sub-step index of each event (1 .. SUB_STEPS - 1), the packed cells just before
+            and just after each event, and the `SubStepTable` arrays.
 
     Returns:
         Number of steps whose contact loop missed its tolerance.
     """
     n = x.size
-    a0 = coefficients[0]
-    a2 = coefficients[2]
-    a3 = coefficients[3]
     max_cells = line.shape[1]
+    event_step, event_sub, before, after, table = events
+    t_a_state, t_y_force, t_y_inertial, t_z, t_s, t_coefficients, t_h, minv_u = table
+    n_events = event_step.shape[0]
+    sub_steps = t_h.shape[0] + 1
     state = np.empty(3 * n)
     state[:n] = x
     state[n:2 * n] = v
     state[2 * n:] = acc
-    p_target = np.empty(3)
-    p_new = np.empty(3)
-    rhs_p = np.empty(3)
-    jac_p = np.empty((3, 3))
     # contact-loop memory carried between steps (and calls) in p: g and the tangent G
     g = np.empty(3)
     for r in range(3):
         g[r] = p[3 + r]
     moments = p[6:15].reshape(3, 3)
+    g_before = np.empty(3)
+    g_after = np.empty(3)
+    moments_before = np.empty((3, 3))
     w = np.zeros(max(max_cells, 1))
     k = np.zeros(max(max_cells, 1))
     seen = np.empty(max(max_cells, 1), dtype=np.int64)
     failures = 0
+    e = 0
     for step in range(out.shape[0]):
         ra = rigid_accel[step]
-        y = np.dot(a_state, state)
-        for i in range(n):
-            y[i] += y_force[i] + ra * y_inertial[i]
-        for r in range(3):
-            total = 0.0
-            for i in range(n):
-                total += u[i, r] * y[i]
-            p_target[r] = total
         nc = n_cells[step]
-        # start value: the previous step's mesh force linearised about its p (tangent G),
-        # (I + S G) p = p_target - S (g - G p_prev); the loop then only corrects the change
-        for i in range(3):
-            rhs_p[i] = p_target[i]
-            for j in range(3):
-                gp = 0.0
-                for q in range(3):
-                    gp += moments[j, q] * p[q]
-                rhs_p[i] -= s[i, j] * (g[j] - gp)
-                jac_p[i, j] = (1.0 if i == j else 0.0)
-                for q in range(3):
-                    jac_p[i, j] += s[i, q] * moments[q, j]
-        _solve3(jac_p, rhs_p, p_new)
-        its = contact_solve(
-            p_new, p_target, s, line[step], axial[step], length[step], compliance[step],
-            separation[step], radius[step], nc, coefficient, offset, tolerance_m,
-            max_iterations, g, w, k, pair[step], memory, memory_pair, moments,
-        )
-        if its < 0:
+        done = 0  # sub-steps of this step already integrated
+        iterations = 0
+        converged = True
+        while e < n_events and event_step[e] == step:
+            j = event_sub[e]
+            if j > done:
+                its = _newmark_step(
+                    x, v, acc, state, p, g, moments, t_a_state[j - done - 1],
+                    t_y_force[j - done - 1], t_y_inertial[j - done - 1], t_z[j - done - 1],
+                    t_s[j - done - 1], u, t_coefficients[j - done - 1], t_h[j - done - 1], ra,
+                    before[0][e], before[1][e], before[2][e], before[3][e], before[4][e],
+                    before[5][e], before[6][e], before[7][e], coefficient, offset,
+                    tolerance_m, max_iterations, w, k, memory, memory_pair)
+                iterations += abs(its)
+                converged = converged and its > 0
+                done = j
+            # the contact set changes at this instant: p (and x) are continuous, g jumps
+            cell_forces(p, before[0][e], before[1][e], before[2][e], before[3][e],
+                        before[4][e], before[5][e], before[6][e], before[7][e], coefficient,
+                        offset, g_before, moments_before, memory, memory_pair)
+            cell_forces(p, after[0][e], after[1][e], after[2][e], after[3][e], after[4][e],
+                        after[5][e], after[6][e], after[7][e], coefficient, offset, g_after,
+                        moments, memory, memory_pair)
+            for r in range(3):
+                g[r] += g_after[r] - g_before[r]
+            for i in range(n):
+                acc[i] -= (minv_u[i, 0] * (g_after[0] - g_before[0])
+                           + minv_u[i, 1] * (g_after[1] - g_before[1])
+                           + minv_u[i, 2] * (g_after[2] - g_before[2]))
+                state[2 * n + i] = acc[i]
+            e += 1
+        if done == 0:
+            its = _newmark_step(
+                x, v, acc, state, p, g, moments, a_state, y_force, y_inertial, z, s, u,
+                coefficients, dt_s, ra, nc, line[step], axial[step], length[step],
+                compliance[step], separation[step], radius[step], pair[step], coefficient,
+                offset, tolerance_m, max_iterations, w, k, memory, memory_pair)
+        else:
+            r_ = sub_steps - done - 1
+            its = _newmark_step(
+                x, v, acc, state, p, g, moments, t_a_state[r_], t_y_force[r_],
+                t_y_inertial[r_], t_z[r_], t_s[r_], u, t_coefficients[r_], t_h[r_], ra, nc,
+                line[step], axial[step], length[step], compliance[step], separation[step],
+                radius[step], pair[step], coefficient, offset, tolerance_m, max_iterations, w,
+                k, memory, memory_pair)
+        iterations += abs(its)
+        converged = converged and its > 0
+        if not converged:
             failures += 1
         for r in range(3):
-            p[r] = p_new[r]
             p[3 + r] = g[r]
-        for i in range(n):
-            x_new = y[i] - (z[i, 0] * g[0] + z[i, 1] * g[1] + z[i, 2] * g[2])
-            acc_new = a0 * (x_new - x[i]) - a2 * v[i] - a3 * acc[i]
-            v[i] += dt_s * 0.5 * (acc[i] + acc_new)
-            acc[i] = acc_new
-            x[i] = x_new
-            state[i] = x_new
-            state[n + i] = v[i]
-            state[2 * n + i] = acc_new
         loaded = 0
         pairs = 0
         for c in range(nc):
@@ -390,12 +584,12 @@ def run_steps(
         row[OUT_LOADED_CELLS] = loaded
         row[OUT_ACTIVE_CELLS] = nc
         row[OUT_TOOTH_PAIRS] = pairs
-        row[OUT_ITERATIONS] = abs(its)
+        row[OUT_ITERATIONS] = iterations
         row[OUT_PINION_ANGLE] = x[dofs[2]]
         row[OUT_GEAR_ANGLE] = x[dofs[3]]
         row[OUT_PINION_SPEED] = v[dofs[2]]
         row[OUT_GEAR_SPEED] = v[dofs[3]]
-        row[OUT_CONVERGED] = 1.0 if its > 0 else 0.0
+        row[OUT_CONVERGED] = 1.0 if converged else 0.0
     return failures
 
 
@@ -452,6 +646,7 @@ def integrate_linear(
     empty = np.zeros((1, 0))
     dofs = np.zeros(4, dtype=np.int64)
     p = np.zeros(15)
+    events = no_events(n)
     for step in range(steps):
         out = np.empty((1, N_OUT))
         run_steps(
@@ -459,6 +654,7 @@ def integrate_linear(
             ops.s, ops.u, ops.coefficients, dt_s, accel[step:step + 1], np.zeros(1, np.int64),
             empty, empty, empty, empty, empty, empty, np.zeros((1, 0), np.int64), 0.0, 0.0,
             dofs, 1.0, 1e-12, 5, np.zeros((3, 1)), np.full(1, -1, np.int64), out,
+            events,
         )
         xs[step] = x
         vs[step] = v

@@ -1,9 +1,126 @@
-"""Sub-commands `sweep` and `paper` of gear-diagnostics (placeholder until issue 8 lands)."""
+"""Sub-commands ``sweep``, ``paper`` and ``report`` of gear-diagnostics (issue 8).
+
+    gear-diagnostics sweep --out DIR [--stages 4,7] [--speeds 30] [--pits none,paper]
+                           [--pit-members pinion] [--pit-teeth 0] [--pit-scales 1]
+                           [--imperfections ideal|rig] [--seeds 0] [--revs 30] [--settle-revs 3]
+                           [--cache DIR] [--workers N | --scheduler tcp://host:port]
+                           [--no-baseline] [--no-progress] [--json]
+    gear-diagnostics paper [--out DIR] [--no-sensitivity] [--revs 30] [--cache DIR]
+                           [--workers N | --scheduler tcp://host:port] [--json]
+    gear-diagnostics report OUT_DIR [--doc docs/validation.md] [--figures docs/figures] [--json]
+
+Each command's ``func`` returns the JSON object that ``cli.main`` prints with ``--json``.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
+
+
+def _list(kind: type) -> Any:
+    def parse(text: str) -> list[Any]:
+        try:
+            return [kind(item) for item in text.split(',') if item.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f'expected a comma-separated list of {kind.__name__}, got {text!r}') from None
+    return parse
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add this group's sub-commands to `subparsers` (each sets `func(args) -> dict`)."""
+    sweep = subparsers.add_parser('sweep', help='run a grid of simulated scenarios')
+    sweep.add_argument('--out', required=True, metavar='DIR', help='table and plots folder')
+    sweep.add_argument('--stages', type=_list(int), default=[7], help='load stages, e.g. 4,7,10')
+    sweep.add_argument('--speeds', type=_list(float), default=[30.0], help='pinion speeds, Hz')
+    sweep.add_argument('--pits', type=_list(str), default=['none', 'paper'],
+                       help='none and/or paper')
+    sweep.add_argument('--pit-members', type=_list(str), default=['pinion'])
+    sweep.add_argument('--pit-teeth', type=_list(int), default=[0])
+    sweep.add_argument('--pit-scales', type=_list(float), default=[1.0],
+                       help='pit footprint and depth scale (1 = paper pit)')
+    sweep.add_argument('--imperfections', type=_list(str), default=['ideal'],
+                       help='ideal and/or rig (eccentricity 3e-4 rad, graduation 1e-5 rad)')
+    sweep.add_argument('--seeds', type=_list(int), default=[0])
+    sweep.add_argument('--revs', type=int, default=30, help='pinion revolutions per record')
+    sweep.add_argument('--settle-revs', type=int, default=3)
+    _common(sweep)
+    sweep.add_argument('--no-baseline', action='store_true',
+                       help='analyse each record alone (no healthy baseline)')
+    sweep.set_defaults(func=cmd_sweep)
+
+    paper = subparsers.add_parser('paper', help="reproduce the paper's claims (Figs. 12-14)")
+    paper.add_argument('--out', default='out/paper', metavar='DIR')
+    paper.add_argument('--revs', type=int, default=30, help='pinion revolutions per record')
+    paper.add_argument('--no-sensitivity', action='store_true',
+                       help='skip the pit size / speed / gear pit studies')
+    _common(paper)
+    paper.set_defaults(func=cmd_paper)
+
+    report = subparsers.add_parser('report', help='write docs/validation.md from a paper run')
+    report.add_argument('out', metavar='OUT_DIR', help='the --out folder of a paper run')
+    report.add_argument('--doc', default='docs/validation.md')
+    report.add_argument('--figures', default='docs/figures')
+    report.add_argument('--json', action='store_true', help='print one JSON object')
+    report.set_defaults(func=cmd_report)
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--cache', metavar='DIR', help='scenario cache (default OUT/cache)')
+    parser.add_argument('--workers', type=int, help='local process pool size (default: cores)')
+    parser.add_argument('--scheduler', metavar='tcp://host:port',
+                        help='run the simulations on this Dask scheduler instead')
+    parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def _check_pool(args: argparse.Namespace) -> None:
+    from gear_diagnostics.sweep import SweepError
+
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f'--workers must be >= 1, got {args.workers}')
+    if args.workers is not None and args.scheduler:
+        raise SweepError('give either --workers (local pool) or --scheduler (Dask), not both')
+
+
+def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
+    """Run ``sweep``; return {table, plots, scenarios, reused, code_version, rows}."""
+    from gear_diagnostics.sweep import RIG_IMPERFECTIONS, SweepError, grid, plot_sweep, run_sweep
+
+    _check_pool(args)
+    choices = {'ideal': {}, 'rig': dict(RIG_IMPERFECTIONS)}
+    unknown = [i for i in args.imperfections if i not in choices]
+    if unknown:
+        raise SweepError(f'--imperfections must be ideal and/or rig, got {unknown}')
+    scenarios = grid(args.stages, args.speeds, args.pits, args.pit_members, args.pit_teeth,
+                     args.pit_scales, [choices[i] for i in args.imperfections], args.seeds,
+                     args.revs, args.settle_revs)
+    out = Path(args.out)
+    result = run_sweep(scenarios, args.cache or out / 'cache', out,
+                       baseline=not args.no_baseline, workers=args.workers,
+                       scheduler=args.scheduler, show_progress=not args.no_progress)
+    plots = plot_sweep(result, out / 'plots')
+    return {'table': str(result.table_path), 'plots': [str(p) for p in plots],
+            'scenarios': len(result.records), 'reused': result.reused,
+            'code_version': result.code_version, 'rows': result.rows()}
+
+
+def cmd_paper(args: argparse.Namespace) -> dict[str, Any]:
+    """Run ``paper``; return the claims, esd and harmonics object (see gear_diagnostics.paper)."""
+    from gear_diagnostics.paper import run_paper
+
+    _check_pool(args)
+    run = run_paper(args.out, args.cache, scheduler=args.scheduler, workers=args.workers,
+                    sensitivity=not args.no_sensitivity, record_revs=args.revs,
+                    show_progress=not args.no_progress)
+    return run.result
+
+
+def cmd_report(args: argparse.Namespace) -> dict[str, Any]:
+    """Run ``report``; return {doc, figures}."""
+    from gear_diagnostics.report import write_report
+
+    doc, figures = write_report(args.out, args.doc, args.figures)
+    return {'doc': str(doc), 'figures': [str(f) for f in figures]}

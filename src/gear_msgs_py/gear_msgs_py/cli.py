@@ -53,7 +53,8 @@ def _info(args: argparse.Namespace) -> int:
     info = {
         'bag': str(args.bag),
         'complete': ((Path(args.bag) / 'metadata.yaml').exists()
-                     and not any(' is truncated: ' in n for n in notes)),
+                     and not any(' is truncated: ' in n or n.startswith('cannot open bag')
+                                 for n in notes)),
         'messages': sum(t['count'] for t in topics.values()),
         'duration_s': 0.0 if first is None else (last - first) / 1e9,
         'topics': topics,

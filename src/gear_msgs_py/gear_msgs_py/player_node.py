@@ -62,7 +62,10 @@ class PlayerNode(Node):
         if not bag:
             raise ValueError('player: parameter bag is required (-p bag:=PATH)')
         self.wanted = {w.lstrip('/') for w in wanted if w}
-        self.messages = [m for m in read_messages(bag) if self._wanted(m)]
+        notes: list[str] = []
+        self.messages = [m for m in read_messages(bag, notes) if self._wanted(m)]
+        for note in notes:  # a damaged bag plays as far as it is readable, and says so
+            self.get_logger().warning(note)
         if not self.messages:
             raise ValueError(f'player: bag {bag} holds no message on the requested topics')
         self.publishers_by_topic = {}

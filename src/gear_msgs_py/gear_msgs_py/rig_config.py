@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -290,7 +291,43 @@ class RigConfig:
             data = json.loads(text)
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f'rig config is not valid JSON: {exc}') from None
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except ConfigError as exc:
+            where = _lines_of_field(text, str(exc))
+            if where is None:
+                raise
+            raise ConfigError(f'{where}: {exc}') from None
+
+
+_FIELD = re.compile(r"^(?:rig config field '|rig config is missing field ')?([a-z_]+[a-z_.\[\]]*)")
+
+
+def _lines_of_field(text: str | bytes, message: str) -> str | None:
+    """'line N' (or 'lines N, M') where the key a ConfigError names is written in ``text``.
+
+    Only for multi-line text (a file someone edits); the compact wire form is one line.
+    """
+    if isinstance(text, bytes):
+        text = text.decode('utf-8', 'replace')
+    if '\n' not in text.strip():
+        return None
+    match = _FIELD.match(message)
+    if match is None:
+        return None
+    key = re.sub(r'\[[^\]]*\]', '', match.group(1)).split('.')[-1]
+    needle = f'"{key}"'
+    rows = text.splitlines()
+    lines = [n for n, line in enumerate(rows, start=1) if needle in line]
+    wheel = re.search(r'\[(pinion|gear)\]', match.group(1))
+    if wheel and len(lines) > 1:  # encoder[gear].x: the x after that encoder's name
+        named = [n for n, line in enumerate(rows, start=1)
+                 if re.search(rf'"name":\s*"{wheel.group(1)}"', line)]
+        after = [n for n in lines if named and n > named[0]]
+        lines = after[:1] or lines
+    if not lines:
+        return None
+    return f'line {lines[0]}' if len(lines) == 1 else 'lines ' + ', '.join(map(str, lines))
 
 
 def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:

@@ -56,18 +56,24 @@ def read_messages(path: str | Path, notes: list[str] | None = None) -> Iterator[
     Args:
         path: bag directory or .mcap file.
         notes: if given, a sentence is appended for every file that ended early (truncated),
-            saying how many messages were read before the damage.
+            saying how many messages were read before the damage, and when an indexed bag
+            could not be opened by its index (it is then streamed).
 
     Raises:
         BagError: the path is not a bag or cannot be read at all.
     """
     path = Path(path)
+    reader = None
     if path.is_dir() and (path / 'metadata.yaml').exists():
         try:
             reader = Reader(path)
             reader.open()
         except Exception as exc:  # rosbags raises ReaderError and assorted parse errors
-            raise BagError(f'cannot open bag {path}: {exc}') from None
+            reader = None
+            if notes is not None:
+                notes.append(f'cannot open bag {path} by its index ({exc}): streamed its MCAP '
+                             f'file instead; `gear-bag recover {path}` rebuilds it')
+    if reader is not None:
         try:
             for conn, t_ns, raw in reader.messages():
                 yield _message(conn.topic, conn.msgtype, t_ns, raw,

@@ -1,48 +1,38 @@
 """Speed of the dynamic model: steps per second and real-time factor, default FZG case.
 
-Prints one JSON object. Single process; best of several repeats (the machine is shared).
-Reproduce: .venv/bin/python benchmarks/sim_speed.py
+Prints one JSON object. Single process; the healthy and the paper-pit runs are timed in
+alternating chunks of the same run of this script (best of several: the machine is shared), so
+their ratio is not skewed by the other jobs' load.
+Reproduce: .venv/bin/python benchmarks/sim_speed.py [--pit]   (--pit: the pitted case first)
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 
 import numpy as np
 
 from gear_twin_sim.dynamics import newmark as nm
+from gear_twin_sim.dynamics.mesh_coupling import contact_events
 from gear_twin_sim.dynamics.system import CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS
 from gear_twin_sim.simulation import Simulation, SimulationConfig
 
 ROSS_S_PER_STEP = 2.9e-3  # DESIGN.md sec. 4: ROSS 3.1, 8000 steps in 23 s
 CHUNK_S = 0.05
-REPEATS = 5
+REPEATS = 7
 
 
-def _timed(sim: Simulation) -> tuple[float, list[float], int]:
-    sim.advance(0.002)  # compile / load the numba cache
-    walls = []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        chunk = sim.advance(CHUNK_S)
-        walls.append(time.perf_counter() - start)
-    return min(walls), walls, chunk.steps.time_s.size
-
-
-def main() -> None:
-    config = SimulationConfig(load_stage=7, pinion_speed_hz=30.0)
-    sim = Simulation(config)
-    best, walls, steps = _timed(sim)
-    pitted_best, _, pitted_steps = _timed(
-        Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit='paper')))
-    # the compiled step loop alone (cells precomputed), same state and operators
-    n = 4096
+def _loop_only(sim: Simulation, n: int = 4096) -> tuple[float, float, float]:
+    """Time the mesh-core cells and the compiled step loop separately (us per step)."""
     k = sim.step_count + 1 + np.arange(n)
     angles = sim.omega * k * sim.dt_s
     t0 = time.perf_counter()
     h = sim.system.cells(angles, sim._history)
     cells_s = time.perf_counter() - t0
+    events = contact_events(sim.mesh, sim.omega * sim.step_count * sim.dt_s, angles,
+                            nm.SUB_STEPS)
     ops = sim.operators
     out = np.empty((n, nm.N_OUT))
     t0 = time.perf_counter()
@@ -51,26 +41,55 @@ def main() -> None:
                  h.n_cells, h.line, h.axial, h.length, h.compliance, h.separation, h.radius,
                  h.pair, sim.system.coefficient, sim.system.offset, sim.system.output_dofs,
                  sim.system.ratio, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, sim._memory,
-                 sim._memory_pair, out)
+                 sim._memory_pair, out, events.kernel_args(sim.sub_steps.kernel_args()))
     loop_s = time.perf_counter() - t0
-    per_step = best / steps
-    print(json.dumps({
-        'case': 'FZG C, load stage 7, 30 Hz, healthy, Lundberg cells, 24 cells per line',
-        'time_step_s': sim.dt_s,
+    return cells_s / n * 1e6, loop_s / n * 1e6, float(out[:, nm.OUT_ITERATIONS].mean())
+
+
+def main() -> None:
+    """Time healthy and pitted runs in alternation and print the JSON object."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--pit', action='store_true', help='report the paper-pit case first')
+    args = parser.parse_args()
+    cases = ('paper', 'none') if args.pit else ('none', 'paper')
+    sims = {pit: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit))
+            for pit in cases}
+    walls: dict[str, list[float]] = {pit: [] for pit in cases}
+    steps = 0
+    for sim in sims.values():
+        sim.advance(0.002)  # compile / load the numba cache
+    for _ in range(REPEATS):
+        for pit, sim in sims.items():
+            start = time.perf_counter()
+            chunk = sim.advance(CHUNK_S)
+            walls[pit].append(time.perf_counter() - start)
+            steps = chunk.steps.time_s.size
+    main_case = sims[cases[0]]
+    dt = main_case.dt_s
+    result = {
+        'case': f'FZG C, load stage 7, 30 Hz, pit {cases[0]}, Lundberg cells, 24 cells per line',
+        'time_step_s': dt,
         'steps': steps,
-        'simulated_s': steps * sim.dt_s,
-        'wall_s_best': best,
-        'wall_s_all': walls,
-        'steps_per_s': steps / best,
-        'us_per_step': per_step * 1e6,
-        'real_time_factor': steps * sim.dt_s / best,
-        'ross_ratio': ROSS_S_PER_STEP / per_step,
-        'cells_us_per_step': cells_s / n * 1e6,
-        'newmark_contact_us_per_step': loop_s / n * 1e6,
-        'mean_contact_iterations': float(out[:, nm.OUT_ITERATIONS].mean()),
-        'paper_pit_real_time_factor': pitted_steps * sim.dt_s / pitted_best,
-        'paper_pit_us_per_step': pitted_best / pitted_steps * 1e6,
-    }))
+        'simulated_s': steps * dt,
+    }
+    for pit in cases:
+        best = min(walls[pit])
+        cells_us, loop_us, iterations = _loop_only(sims[pit])
+        result[pit] = {
+            'wall_s_best': best,
+            'wall_s_all': walls[pit],
+            'steps_per_s': steps / best,
+            'us_per_step': best / steps * 1e6,
+            'real_time_factor': steps * dt / best,
+            'ross_ratio': ROSS_S_PER_STEP / (best / steps),
+            'cells_us_per_step': cells_us,
+            'newmark_contact_us_per_step': loop_us,
+            'mean_contact_iterations': iterations,
+        }
+    result['real_time_factor'] = result[cases[0]]['real_time_factor']
+    result['healthy_over_pitted_speed'] = (result['none']['real_time_factor']
+                                           / result['paper']['real_time_factor'])
+    print(json.dumps(result))
 
 
 if __name__ == '__main__':

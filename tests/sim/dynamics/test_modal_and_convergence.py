@@ -66,17 +66,22 @@ def test_modes_cli_lists_ascending_modes_with_mesh_share(capsys: pytest.CaptureF
     assert {'mesh', 'back-to-back loop'} <= set(data['modes'][10]['shares'])
 
 
-def _mesh_harmonics(dt: float) -> np.ndarray:
-    sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, time_step_s=dt,
-                                      encoders=False))
-    sim.advance(0.1)  # one hunting period (3 pinion revolutions, 48 mesh periods)
-    te = sim.advance(0.1).steps.te_um[-round(0.1 / dt):]
+def _mesh_harmonics(dt: float, speed_hz: float = 30.0) -> np.ndarray:
+    hunting_s = 3.0 / speed_hz  # 3 pinion revolutions, 48 mesh periods
+    steps = round(hunting_s / dt)  # dt adjusted to whole steps per hunting period (no leakage)
+    sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=speed_hz,
+                                      time_step_s=hunting_s / steps, encoders=False))
+    sim.advance(hunting_s)
+    te = sim.advance(hunting_s).steps.te_um[-steps:]
     spectrum = np.abs(np.fft.rfft(te - te.mean())) * 2 / te.size
     return spectrum[48 * np.arange(1, 7)]
 
 
-def test_halving_the_default_time_step_changes_mesh_harmonics_by_under_one_percent() -> None:
+# 30 Hz: the paper's operating point; 45 Hz: the speed with the largest dt error (docs 5.3)
+@pytest.mark.parametrize('speed_hz', [30.0, 45.0])
+def test_halving_the_default_time_step_changes_mesh_harmonics_by_under_one_percent(
+        speed_hz: float) -> None:
     dt = load_rig_model().time_step_s
-    coarse, fine = _mesh_harmonics(dt), _mesh_harmonics(dt / 2)
+    coarse, fine = _mesh_harmonics(dt, speed_hz), _mesh_harmonics(dt / 2, speed_hz)
     assert np.all(np.abs(coarse - fine) / fine < 0.01)
     assert coarse[0] > 1.0  # um: a real mesh-frequency TE, not an empty signal

@@ -171,6 +171,14 @@ def no_events(n_dofs: int) -> tuple:
     return (np.zeros(0, np.int64), np.zeros(0, np.int64), cells, cells, table)
 
 
+WORK_FIXED = 30
+
+
+def contact_workspace(max_cells: int) -> np.ndarray:
+    """Return the scratch array `contact_solve` needs for up to ``max_cells`` cells."""
+    return np.zeros(WORK_FIXED + 2 * max(max_cells, 1))
+
+
 @nb.njit(cache=True)
 def _solve3(j: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     """Solve the 3x3 system j out = f by Cramer's rule (j is well conditioned: I + S G)."""
@@ -194,6 +202,7 @@ def contact_solve(
     separation: np.ndarray, radius: np.ndarray, n_cells: int, coefficient: float, offset: float,
     tolerance_m: float, max_iterations: int, g: np.ndarray, w: np.ndarray, k: np.ndarray,
     pair: np.ndarray, memory: np.ndarray, memory_pair: np.ndarray, moments: np.ndarray,
+    work: np.ndarray,
 ) -> int:
     """Solve p + S g(p) = p_target for the mesh coordinates p (the unilateral contact loop).
 
@@ -227,18 +236,20 @@ def contact_solve(
             only gives the Newton iteration its start value (w + k dDelta).
         memory_pair: the tooth pair each memory column belongs to (-1: none), updated here.
         moments: out, the tangent G = sum k l c c^T of the last iteration (3 x 3).
+        work: scratch space from `contact_workspace` (no allocation in the hot loop).
 
     Returns:
         Iterations used, negated when the tolerance was not met.
     """
-    big_g = np.zeros((3, 3))
-    jac = np.zeros((3, 3))
-    res = np.zeros(3)
-    rhs = np.zeros(3)
-    dp = np.zeros(3)
-    h = np.zeros(3)
-    a = np.empty(max(n_cells, 1))
-    r = np.empty(max(n_cells, 1))
+    big_g = work[0:9].reshape((3, 3))
+    jac = work[9:18].reshape((3, 3))
+    res = work[18:21]
+    rhs = work[21:24]
+    dp = work[24:27]
+    h = work[27:30]
+    m = max(n_cells, 1)
+    a = work[WORK_FIXED:WORK_FIXED + m]
+    r = work[WORK_FIXED + m:WORK_FIXED + 2 * m]
     s_max = 0.0
     z_max = 0.0
     for c in range(n_cells):
@@ -389,18 +400,19 @@ def _newmark_step(
     axial: np.ndarray, length: np.ndarray, compliance: np.ndarray, separation: np.ndarray,
     radius: np.ndarray, pair: np.ndarray, coefficient: float, offset: float,
     tolerance_m: float, max_iterations: int, w: np.ndarray, k: np.ndarray,
-    memory: np.ndarray, memory_pair: np.ndarray,
+    memory: np.ndarray, memory_pair: np.ndarray, work: np.ndarray, y: np.ndarray,
+    step_work: np.ndarray,
 ) -> int:
     """One Newmark step of length h onto the given end-of-step cells; return the iterations."""
     n = x.size
     a0 = coefficients[0]
     a2 = coefficients[2]
     a3 = coefficients[3]
-    p_target = np.empty(3)
-    p_new = np.empty(3)
-    rhs_p = np.empty(3)
-    jac_p = np.empty((3, 3))
-    y = np.dot(a_state, state)
+    p_target = step_work[0:3]
+    p_new = step_work[3:6]
+    rhs_p = step_work[6:9]
+    jac_p = step_work[9:18].reshape((3, 3))
+    np.dot(a_state, state, y)
     for i in range(n):
         y[i] += y_force[i] + ra * y_inertial[i]
     for r in range(3):
@@ -424,7 +436,7 @@ def _newmark_step(
     its = contact_solve(
         p_new, p_target, s, line, axial, length, compliance, separation, radius, nc,
         coefficient, offset, tolerance_m, max_iterations, g, w, k, pair, memory, memory_pair,
-        moments,
+        moments, work,
     )
     for r in range(3):
         p[r] = p_new[r]
@@ -508,6 +520,9 @@ def run_steps(
     w = np.zeros(max(max_cells, 1))
     k = np.zeros(max(max_cells, 1))
     seen = np.empty(max(max_cells, 1), dtype=np.int64)
+    work = np.zeros(WORK_FIXED + 2 * max(max_cells, 1))
+    y = np.empty(n)
+    step_work = np.empty(18)
     failures = 0
     e = 0
     for step in range(out.shape[0]):
@@ -525,7 +540,7 @@ def run_steps(
                     t_s[j - done - 1], u, t_coefficients[j - done - 1], t_h[j - done - 1], ra,
                     before[0][e], before[1][e], before[2][e], before[3][e], before[4][e],
                     before[5][e], before[6][e], before[7][e], coefficient, offset,
-                    tolerance_m, max_iterations, w, k, memory, memory_pair)
+                    tolerance_m, max_iterations, w, k, memory, memory_pair, work, y, step_work)
                 iterations += abs(its)
                 converged = converged and its > 0
                 done = j
@@ -549,7 +564,7 @@ def run_steps(
                 x, v, acc, state, p, g, moments, a_state, y_force, y_inertial, z, s, u,
                 coefficients, dt_s, ra, nc, line[step], axial[step], length[step],
                 compliance[step], separation[step], radius[step], pair[step], coefficient,
-                offset, tolerance_m, max_iterations, w, k, memory, memory_pair)
+                offset, tolerance_m, max_iterations, w, k, memory, memory_pair, work, y, step_work)
         else:
             r_ = sub_steps - done - 1
             its = _newmark_step(
@@ -557,7 +572,7 @@ def run_steps(
                 t_y_inertial[r_], t_z[r_], t_s[r_], u, t_coefficients[r_], t_h[r_], ra, nc,
                 line[step], axial[step], length[step], compliance[step], separation[step],
                 radius[step], pair[step], coefficient, offset, tolerance_m, max_iterations, w,
-                k, memory, memory_pair)
+                k, memory, memory_pair, work, y, step_work)
         iterations += abs(its)
         converged = converged and its > 0
         if not converged:

@@ -18,7 +18,7 @@ from gear_twin_sim.dynamics.mesh_coupling import (
     rigid_body_mode,
     structural_basis,
 )
-from gear_twin_sim.dynamics.newmark import contact_solve
+from gear_twin_sim.dynamics.newmark import contact_solve, contact_workspace
 from gear_twin_sim.dynamics.rig_model import RigModel
 from gear_twin_sim.mesh.model import MeshModel
 
@@ -160,7 +160,8 @@ class DynamicSystem:
                             history.radius[step], int(history.n_cells[step]), self.coefficient,
                             self.offset, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, g, w, k,
                             history.pair[step], np.zeros((3, max(m, 1))),
-                            np.full(max(m, 1), -1, np.int64), np.zeros((3, 3)))
+                            np.full(max(m, 1), -1, np.int64), np.zeros((3, 3)),
+                            contact_workspace(m))
         if its < 0:
             raise SolverError(f'quasi-static contact did not converge at step {step}')
         return p, g, k, its

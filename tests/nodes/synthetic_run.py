@@ -88,3 +88,28 @@ def synthetic_run(duration_s: float = 3.0, speed_hz: float = 30.0, defect_rad: f
         batches.append((t_ns, models['pinion'].push(t, theta1, np.full_like(t, omega))))
         batches.append((t_ns, models['gear'].push(t, theta2, omega2)))
     return SyntheticRun(config, batches)
+
+
+def recorded_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic in a bag that may still be being written (0 if unreadable yet)."""
+    from gear_msgs_py.bag import read_messages
+
+    counts: dict[str, int] = {}
+    try:
+        for msg in read_messages(bag):
+            counts[msg.topic] = counts.get(msg.topic, 0) + 1
+    except Exception:  # the recorder has not flushed a readable chunk yet
+        return {}
+    return counts
+
+
+def wait_until_recorded(bag: Path, expected: dict[str, int], timeout_s: float = 90.0) -> None:
+    """Wait until the recorder has every expected message (a loaded machine can lag seconds)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        counts = recorded_counts(bag)
+        if all(counts.get(topic, 0) >= n for topic, n in expected.items()):
+            return
+        time.sleep(0.5)

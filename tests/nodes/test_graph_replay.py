@@ -22,7 +22,7 @@ from gear_twin_sim.graph import DIAGNOSTICS, PLAYER, RECORDER, TE, node_command
 from gear_twin_sim.launcher import GraphRun
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_run import RB1_M, synthetic_run
+from synthetic_run import RB1_M, synthetic_run, wait_until_recorded
 
 
 def statuses(bag: Path, name: str) -> list:
@@ -52,6 +52,9 @@ def replayed(tmp_path_factory, ros_env_module):
                 'start_delay_s': '1.5'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-3000:]
+        # every edge message the player sent, and the three windows' diagnoses
+        wait_until_recorded(recorded, {'/encoders/pinion/edges': len(run.batches) // 2,
+                                       '/encoders/gear/edges': len(run.batches) // 2})
         graph.wait(3.0)
     finally:
         codes = graph.stop()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -26,6 +27,9 @@ from gear_twin_sim.graph import (
     node_command,
 )
 from gear_twin_sim.launcher import GraphRun
+
+sys.path.insert(0, str(Path(__file__).parent))
+from synthetic_run import recorded_counts, wait_until_recorded
 
 WINDOW_PERIODS = 3  # 9 pinion revolutions = 0.3 s at 30 Hz
 SIM_S = 1.5
@@ -196,6 +200,8 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
             'topics': '[/rig/config,/encoders/pinion/edges,/encoders/gear/edges]'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-2000:]
+        wait_until_recorded(replay, {t: n for t, n in recorded_counts(pitted).items()
+                                     if t in ('/encoders/pinion/edges', '/encoders/gear/edges')})
         deadline = time.monotonic() + 60  # a loaded machine may take a while to catch up
         while time.monotonic() < deadline and len(_diagnoses_live(replay)) < len(expected):
             time.sleep(0.5)

@@ -76,6 +76,7 @@ class DiagnosticsNode(Node):
         self.history: list[HistoryEntry] = []
         self.pending: deque[TeBatch] = deque(maxlen=PENDING_BATCHES)
         self.analysed = 0
+        self.joined_reported = False
         self.spectrum_pub = raw_publisher(self, topics.SPECTRUM)
         self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
         self._subs = [
@@ -123,7 +124,17 @@ class DiagnosticsNode(Node):
                 self.report(WARN, 'TE arrives but no rig config yet: oldest samples dropped')
             self.pending.append(te)
             return
-        for window in self.windows.push(te):
+        if self.windows.pending == 0 and self.windows.gaps == 0 and len(te) and \
+                self.analysed == 0 and not self.joined_reported and te.edge_index[0] > 1:
+            self.joined_reported = True
+            self.report(WARN, f'joined the TE stream mid-way (pinion edge {te.edge_index[0]}): '
+                              'windows start there')
+        restarts = self.windows.restarts
+        windows = self.windows.push(te)
+        if self.windows.restarts > restarts:
+            self.report(WARN, 'TE stream went back in edge index (an upstream restart or a '
+                              'repeated message): the current window restarts')
+        for window in windows:
             self.analyse(window)
 
     def analyse(self, window: object) -> None:

@@ -5,8 +5,10 @@ the latched rig config and both edge topics, hands each batch to the core and pu
 samples the core returns. Every problem goes to ``/diagnostics`` (status ``gear_twin/te_node``):
 bad messages, edges before any config, missing/spurious edges, gaps and counter problems found by
 the core, a changed config (the reconstruction restarts), and joining a stream mid-way (after a
-restart of this node: it resynchronises and says so). It never publishes TE computed from bad
-data, and never stops on bad input.
+restart of this node: it resynchronises and says so), streams that start again at index 0 (a
+restarted producer: the reconstruction restarts and says so), edges that stop (speed zero) and
+a pinion far from the configured speed. It never publishes TE computed from bad data, and never
+stops on bad input.
 
 Parameters:
     interpolation (str): 'linear' (the paper, default) or 'cubic' gear-angle interpolation.
@@ -68,11 +70,12 @@ class TeNode(Node):
         self.pending: deque[EdgeBatch] = deque(maxlen=pending)
         self.counts = {'pinion_edges': 0, 'gear_edges': 0, 'te_samples': 0, 'bad_messages': 0,
                        'dropped_before_config': 0, 'missing': 0, 'spurious': 0, 'gap': 0,
-                       'non_monotonic': 0, 'excluded_samples': 0}
+                       'non_monotonic': 0, 'excluded_samples': 0, 'stream_restarts': 0}
         self.last_problem = ''
         self.last_edges_at: dict[str, float] = {}  # wall time of each stream's last batch
         self.speed_off = False  # the pinion's measured speed is far from the configured one
         self.joined_at: dict[str, int] = {}
+        self.next_index: dict[str, int] = {}  # per stream, the index after the last batch
         self.resync_notes = 0
         self.te_pub = raw_publisher(self, topics.TE)
         self.diag_pub = raw_publisher(self, topics.DIAGNOSTICS)
@@ -98,6 +101,7 @@ class TeNode(Node):
         restarted = self.config is not None
         self.config, self.core = config, core
         self.joined_at.clear()
+        self.next_index.clear()
         self.report(OK, ('rig config changed: TE reconstruction restarted' if restarted
                          else 'rig config received'))
         while self.pending:
@@ -127,7 +131,17 @@ class TeNode(Node):
 
     def push(self, batch: EdgeBatch) -> None:
         """Hand one batch to the core; publish TE and report what it found."""
-        assert self.core is not None
+        assert self.core is not None and self.config is not None
+        if batch.first_index == 0 and self.next_index.get(batch.encoder, 0) > 0:
+            # the producer restarted (a new twin, a player started again): so does the core
+            self.core = StreamingReconstructor(self.config, self.interpolation)
+            self.joined_at.clear()
+            self.next_index.clear()
+            self.counts['stream_restarts'] += 1
+            self.report(WARN, f'{batch.encoder} edge stream restarted at index 0 (producer '
+                              'restarted): TE reconstruction restarted, resynchronised')
+        self.next_index[batch.encoder] = max(self.next_index.get(batch.encoder, 0),
+                                             batch.next_index)
         self.counts[f'{batch.encoder}_edges'] += len(batch)
         self.last_edges_at[batch.encoder] = time.monotonic()
         if batch.encoder == 'pinion':

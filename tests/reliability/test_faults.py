@@ -1,0 +1,189 @@
+"""Faults while the live graph runs (every node a separate process, one graph for the module):
+each node is killed (SIGKILL) and restarted, the others keep running, the restarted one
+resynchronises and says so, and no diagnosis comes from mixed data; a recorder killed with
+SIGKILL leaves a bag that `gear-bag recover` rebuilds, losing at most its last flush interval;
+a full disk stops the recorder cleanly with the bag so far intact."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rel_harness import Participant, synthetic_run
+
+from gear_encoders.reconstruct import reconstruct
+from gear_msgs_py import codecs
+from gear_msgs_py.bag import load_run, read_messages
+from gear_msgs_py.messages import TeBatch
+from gear_twin_sim.graph import DIAGNOSTICS, PLAYER, RECORDER, SIM, TE, GraphNode, node_command
+from gear_twin_sim.launcher import GraphRun
+
+WARN = 1
+SIM_S = 30.0  # paced to the wall clock; the test stops the graph long before
+FLUSH_S = 0.2
+VICTIM = GraphNode('gear_msgs_py', 'recorder', 'recorder_killed')
+TWIN, TE_STATUS, DIAG_STATUS = 'gear_twin/twin_sim', 'gear_twin/te_node', 'gear_twin/gear_diagnosis'
+
+
+def _diagnoses(p: Participant, start: int = 0) -> list:
+    return [s for s in p.statuses[start:] if s.name == DIAG_STATUS and s.value('verdict')]
+
+
+def _kill(graph: GraphRun, name: str) -> bool:
+    """SIGKILL one node; return whether every other node was still running afterwards."""
+    proc = graph.processes[name]
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    time.sleep(0.3)
+    return all(p.poll() is None for n, p in graph.processes.items() if n != name)
+
+
+@pytest.fixture(scope='module')
+def faults(ros_env_module, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('faults')
+    bag, victim_bag = tmp / 'bag', tmp / 'victim'
+    graph = GraphRun([RECORDER, VICTIM, DIAGNOSTICS, TE, SIM], None, parameters={
+        RECORDER.name: {'output': str(bag), 'flush_interval_s': str(FLUSH_S)},
+        VICTIM.name: {'output': str(victim_bag), 'flush_interval_s': str(FLUSH_S)},
+        SIM.name: {'pit': 'paper', 'duration_s': str(SIM_S), 'min_subscribers': '3',
+                   'start_delay_s': '1.0'},
+        TE.name: {'min_subscribers': '3'},
+        DIAGNOSTICS.name: {'window_hunting_periods': '3'},
+    }, env=ros_env_module, log_dir=tmp / 'logs')
+    graph.start()
+    p = Participant(ros_env_module, 'fault_probe')
+    out: dict = {'bag': bag, 'victim_bag': victim_bag, 'probe': p, 'others_running': {}}
+    try:
+        p.wait_for(lambda: len(_diagnoses(p)) >= 2, 90)
+        for name, says in ((TE.name, 'resynchronised'), (DIAGNOSTICS.name, 'joined the TE')):
+            start = len(p.statuses)
+            out['others_running'][name] = _kill(graph, name)
+            graph.start_node(next(n for n in graph.nodes if n.name == name))
+            status = DIAG_STATUS if name == DIAGNOSTICS.name else TE_STATUS
+            out[f'{name}_says'] = p.wait_for(lambda s=start, st=status, t=says:
+                                             p.status_since(s, st, t), 60)
+            p.wait_for(lambda s=start: len(_diagnoses(p, s)) >= 2, 60)
+        start = len(p.statuses)
+        out['others_running'][SIM.name] = _kill(graph, SIM.name)
+        graph.start_node(SIM)
+        out['twin_says'] = p.wait_for(lambda: p.status_since(start, TE_STATUS,
+                                                             'restarted at index 0'), 90)
+        out['after_twin_restart'] = start
+        p.wait_for(lambda: len(_diagnoses(p, start)) >= 2, 60)
+        out['kill_ns'] = time.time_ns()
+        out['others_running'][VICTIM.name] = _kill(graph, VICTIM.name)
+        p.spin(1.0)
+    finally:
+        out['codes'] = graph.stop(drain_s=0.5)
+        p.close()
+    return out
+
+
+def test_each_killed_node_leaves_the_others_running(faults):
+    assert faults['others_running'] == {TE.name: True, DIAGNOSTICS.name: True, SIM.name: True,
+                                        VICTIM.name: True}
+    codes = faults['codes']
+    assert all(codes[n] == 0 for n in (RECORDER.name, TE.name, DIAGNOSTICS.name)), codes
+
+
+def test_restarted_nodes_resynchronise_and_say_so(faults):
+    assert faults['te_node_says'].level == WARN
+    assert faults['diagnostics_says'].level == WARN
+    assert 'TE reconstruction restarted' in faults['twin_says'].message
+
+
+def test_every_diagnosis_of_the_pitted_run_stays_right_through_the_restarts(faults):
+    diagnoses = _diagnoses(faults['probe'])
+    assert len(diagnoses) >= 8
+    assert {(s.value('verdict'), s.value('faulty_wheel')) for s in diagnoses} == \
+        {('fault', 'pinion')}
+    windows = [json.loads(s.value('window_samples')) for s in diagnoses]
+    assert set(windows) == {3 * 7500}
+
+
+def test_te_after_the_twin_restart_is_the_reconstruction_of_the_new_streams(faults):
+    run = load_run(faults['bag'])
+    new = {}
+    for name, batches in run.edge_batches.items():
+        restart = max(i for i, b in enumerate(batches) if b.first_index == 0)
+        assert restart > 0  # the stream did restart
+        new[name] = batches[restart:]
+    offline = reconstruct(new['pinion'], new['gear'], run.config)
+    te_batches = [codecs.decode_te(m.data) for m in read_messages(faults['bag'])
+                  if m.topic == '/transmission_error']
+    last_restart = max(i for i, b in enumerate(te_batches) if len(b) and b.edge_index[0] <= 1)
+    live = TeBatch.concatenate(te_batches[last_restart:])
+    common, i_live, i_off = np.intersect1d(live.edge_index, offline.edge_index,
+                                           return_indices=True)
+    assert common.size == len(live) > 7500
+    np.testing.assert_array_equal(live.te_rad[i_live], offline.te_rad[i_off])
+
+
+def test_sigkilled_recorder_is_recovered_losing_at_most_one_flush_interval(faults, tmp_path):
+    victim = faults['victim_bag']
+    assert not (victim / 'metadata.yaml').exists()
+    done = subprocess.run([str(Path(sys.executable).parent / 'gear-bag'), 'recover', str(victim),
+                           str(tmp_path / 'recovered'), '--json'], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report['source_complete'] is False
+    run = load_run(tmp_path / 'recovered')
+    last_ns = max(m.t_ns for m in read_messages(tmp_path / 'recovered'))
+    lost_s = (faults['kill_ns'] - last_ns) / 1e9
+    assert 0 < lost_s < FLUSH_S + 0.5  # the last flush interval (plus scheduling) at most
+    complete = load_run(faults['bag'])
+    for name in ('pinion', 'gear'):
+        got = run.edge_batches[name]
+        ref = {b.first_index: b for b in complete.edge_batches[name]}
+        assert all(b == ref.get(b.first_index, b) for b in got)  # intact, byte for byte
+
+
+@pytest.fixture(scope='module')
+def tiny_disk():
+    """A command prefix that runs a program with a 512 kB tmpfs mounted at /tmp/gear_twin_full."""
+    mount = Path('/tmp/gear_twin_full')
+    mount.mkdir(exist_ok=True)
+    probe = subprocess.run(['unshare', '-rm', 'sh', '-c',
+                            f'mount -t tmpfs -o size=512k none {mount}'], capture_output=True)
+    assert probe.returncode == 0, f'cannot mount a tmpfs: {probe.stderr!r}'
+    return mount
+
+
+def test_full_disk_stops_the_recorder_cleanly_and_keeps_the_bag(tiny_disk, ros_env, tmp_path):
+    run = synthetic_run(duration_s=3.0)
+    source = run.write_bag(tmp_path / 'source')
+    recorder = node_command(RECORDER, None, parameters={
+        'output': str(tiny_disk / 'bag'), 'flush_interval_s': '0.1'})
+    gear_bag = Path(sys.executable).parent / 'gear-bag'
+    script = (f'mount -t tmpfs -o size=512k none {tiny_disk} && '
+              f'{" ".join(recorder)} ; echo "exit=$?" ; '
+              f'{gear_bag} recover {tiny_disk}/bag {tmp_path}/kept --json')
+    proc = subprocess.Popen(['unshare', '-rm', 'sh', '-c', script], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    player = subprocess.run(node_command(PLAYER, None, parameters={
+        'bag': str(source), 'rate': '2.0', 'wait_for_subscribers_s': '30.0',
+        'start_delay_s': '0.5'}), env=ros_env, capture_output=True, text=True, timeout=90)
+    assert player.returncode == 0, player.stderr[-1500:]
+    try:
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert 'exit=1' in out, (out, err)
+    assert 'No space left on device' in err and 'Traceback' not in err
+    assert f'gear-bag recover {tiny_disk}/bag' in err
+    kept = load_run(tmp_path / 'kept')
+    assert kept.config == load_run(source).config
+    ref = {(b.encoder, b.first_index): b for _, b in run.batches}
+    batches = [b for bs in kept.edge_batches.values() for b in bs]
+    assert batches and all(b == ref[(b.encoder, b.first_index)] for b in batches)
+    assert len(batches) < len(ref)  # the disk did fill up
+    shutil.rmtree(tmp_path / 'kept')

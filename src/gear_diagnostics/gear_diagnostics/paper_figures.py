@@ -87,7 +87,7 @@ def paper_figures(result: SweepResult, claims: dict[str, Any], directory: str | 
         ax.set_title(f'{label}, [4 Fm, 6 Fm]', fontsize=9)
         low = min(min(v.values()) for v in values.values())
         high = max(max(v.values()) for v in values.values())
-        ax.set_ylim(low * 0.9, high * 1.05)
+        ax.set_ylim(low * 0.9 if key == 'esd' else 0.0, high * 1.05)
     axes[0].set_ylabel('mean ESD (normalised^2)')
     axes[0].legend(fontsize=8)
     paths.append(_save(fig, out / 'fig14_mean_esd.png'))

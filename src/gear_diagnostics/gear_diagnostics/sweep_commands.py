@@ -10,11 +10,14 @@
     gear-diagnostics report OUT_DIR [--doc docs/validation.md] [--figures docs/figures] [--json]
 
 Each command's ``func`` returns the JSON object that ``cli.main`` prints with ``--json``.
+Without ``--json`` it prints a short summary itself and exits 0 (``cli.main``'s plain-text
+printer knows only ``analyze`` and ``compare``).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +79,14 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
+def _finish(args: argparse.Namespace, result: dict[str, Any], summary: str) -> dict[str, Any]:
+    """Return the JSON object (``--json``) or print the summary and exit 0."""
+    if args.json:
+        return result
+    sys.stdout.write(summary + '\n')
+    raise SystemExit(0)
+
+
 def _check_pool(args: argparse.Namespace) -> None:
     from gear_diagnostics.sweep import SweepError
 
@@ -102,9 +113,17 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
                        baseline=not args.no_baseline, workers=args.workers,
                        scheduler=args.scheduler, show_progress=not args.no_progress)
     plots = plot_sweep(result, out / 'plots')
-    return {'table': str(result.table_path), 'plots': [str(p) for p in plots],
-            'scenarios': len(result.records), 'reused': result.reused,
-            'code_version': result.code_version, 'rows': result.rows()}
+    out_json = {'table': str(result.table_path), 'plots': [str(p) for p in plots],
+                'scenarios': len(result.records), 'reused': result.reused,
+                'code_version': result.code_version, 'rows': result.rows()}
+    lines = [f'{len(result.records)} scenarios ({result.reused} simulations reused), '
+             f'table {result.table_path}']
+    for r in result.records:
+        a = r.analysis
+        lines.append(f'{r.scenario.label()}: {a.verdict} ({a.faulty_wheel}, {a.faulty_tooth}), '
+                     f"mean ESD {a.mean_esd:.4g}, sidebands 4-5 {a.sidebands['4-5'].count}, "
+                     f"5-6 {a.sidebands['5-6'].count}")
+    return _finish(args, out_json, '\n'.join(lines))
 
 
 def cmd_paper(args: argparse.Namespace) -> dict[str, Any]:
@@ -115,7 +134,11 @@ def cmd_paper(args: argparse.Namespace) -> dict[str, Any]:
     run = run_paper(args.out, args.cache, scheduler=args.scheduler, workers=args.workers,
                     sensitivity=not args.no_sensitivity, record_revs=args.revs,
                     show_progress=not args.no_progress)
-    return run.result
+    lines = [f"{name}: {'holds' if claim['holds'] else 'does NOT hold'}"
+             for name, claim in run.result['claims'].items()]
+    lines.append(f"wrote {Path(args.out) / 'paper.json'} and {len(run.result['figures'])} "
+                 f"figures in {run.result['wall_s']:.0f} s")
+    return _finish(args, run.result, '\n'.join(lines))
 
 
 def cmd_report(args: argparse.Namespace) -> dict[str, Any]:
@@ -123,4 +146,5 @@ def cmd_report(args: argparse.Namespace) -> dict[str, Any]:
     from gear_diagnostics.report import write_report
 
     doc, figures = write_report(args.out, args.doc, args.figures)
-    return {'doc': str(doc), 'figures': [str(f) for f in figures]}
+    result = {'doc': str(doc), 'figures': [str(f) for f in figures]}
+    return _finish(args, result, f'wrote {doc} with {len(figures)} figures')

@@ -113,3 +113,15 @@ def wait_until_recorded(bag: Path, expected: dict[str, int], timeout_s: float = 
         if all(counts.get(topic, 0) >= n for topic, n in expected.items()):
             return
         time.sleep(0.5)
+
+
+def statuses(bag: Path, name: str) -> list:
+    """Every DiagnosticStatus called ``name`` recorded in a bag, in order."""
+    from gear_msgs_py import codecs
+    from gear_msgs_py.bag import read_messages
+
+    out = []
+    for msg in read_messages(bag):
+        if msg.topic == '/diagnostics':
+            out += [s for s in codecs.decode_diagnostics(msg.data) if s.name == name]
+    return out

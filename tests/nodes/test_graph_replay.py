@@ -22,15 +22,7 @@ from gear_twin_sim.graph import DIAGNOSTICS, PLAYER, RECORDER, TE, node_command
 from gear_twin_sim.launcher import GraphRun
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_run import RB1_M, synthetic_run, wait_until_recorded
-
-
-def statuses(bag: Path, name: str) -> list:
-    out = []
-    for msg in read_messages(bag):
-        if msg.topic == '/diagnostics':
-            out += [s for s in codecs.decode_diagnostics(msg.data) if s.name == name]
-    return out
+from synthetic_run import RB1_M, statuses, synthetic_run, wait_until_recorded
 
 
 @pytest.fixture(scope='module')

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from gear_encoders.reconstruct import reconstruct
-from gear_msgs_py import codecs, topics
+from gear_msgs_py import topics
 from gear_msgs_py.bag import load_run, read_messages
 from gear_twin_sim.graph import (
     DIAGNOSTICS,
@@ -29,19 +29,11 @@ from gear_twin_sim.graph import (
 from gear_twin_sim.launcher import GraphRun
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_run import recorded_counts, wait_until_recorded
+from synthetic_run import recorded_counts, statuses, wait_until_recorded
 
 WINDOW_PERIODS = 3  # 9 pinion revolutions = 0.3 s at 30 Hz
 SIM_S = 1.5
 HEALTHY_SIM_S = 4.0  # paced to the wall clock: te_node is killed and restarted meanwhile
-
-
-def statuses(bag: Path, name: str) -> list:
-    out = []
-    for msg in read_messages(bag):
-        if msg.topic == '/diagnostics':
-            out += [s for s in codecs.decode_diagnostics(msg.data) if s.name == name]
-    return out
 
 
 def diagnoses(bag: Path) -> list:

@@ -6,6 +6,11 @@ The twin, te_node and diagnostics_node run as separate processes (as `gear-twin-
 starts them); this script joins the graph as one more participant that counts every message
 and sample on every contract topic. Prints one JSON object:
 
+The twin is paced to the wall clock; when it cannot keep up (a loaded machine), it simulates
+less than the wall time (``real_time_factor`` < 1) but every message it publishes still counts.
+At the end the script sets the twin's ``duration_s`` just past its simulated time, so that it
+stops itself and publishes its final counters.
+
 - per topic: what the producer says it published (its own /diagnostics counters), what the
   consumer node says it received, what this participant received, and the loss (must be 0);
 - per node: resident memory (RSS) after the warm-up and at the end, growth in %, and CPU as a
@@ -28,6 +33,8 @@ from pathlib import Path
 import psutil
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.ros_interop import raw_subscription
@@ -72,7 +79,9 @@ def _rss(procs: dict[str, psutil.Process]) -> dict[str, int]:
     out = {}
     for name, proc in procs.items():
         with contextlib.suppress(psutil.NoSuchProcess):
-            out[name] = proc.memory_info().rss
+            rss = proc.memory_info().rss
+            if rss > 0:  # an exiting process reads 0
+                out[name] = rss
     return out
 
 
@@ -87,7 +96,7 @@ def _cpu(procs: dict[str, psutil.Process]) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument('--minutes', type=float, default=10.0, help='simulated = wall minutes')
+    parser.add_argument('--minutes', type=float, default=10.0, help='wall-clock minutes')
     parser.add_argument('--pit', default='paper')
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -102,8 +111,8 @@ def main() -> None:
     graph = GraphRun(list(LIVE_GRAPH), default_params_file(), parameters={
         # te_node holds TE until diagnostics and this probe listen; the twin waits for both
         # edge subscribers (te_node, probe) and one more second for the rest to connect
-        SIM.name: {'pit': args.pit, 'duration_s': str(seconds), 'min_subscribers': '2',
-                   'start_delay_s': '1.0', 'exit_when_done': 'true'},
+        SIM.name: {'pit': args.pit, 'min_subscribers': '2', 'start_delay_s': '1.0',
+                   'exit_when_done': 'true'},
         TE.name: {'min_subscribers': '2'},
         DIAGNOSTICS.name: {'window_hunting_periods': '10'},
     }, log_dir=tmp / 'logs')
@@ -115,23 +124,32 @@ def main() -> None:
     rss_warm: dict[str, int] = {}
     rss_end: dict[str, int] = {}
     cpu_end: dict[str, float] = {}
-    deadline = t0 + seconds * 2 + 120
-    while time.monotonic() < deadline and graph.processes[SIM.name].poll() is None:
+    client = AsyncParameterClient(node, SIM.name)
+    stop_at = t0 + seconds
+    stopping = None
+    hard_end = stop_at + 120
+    while time.monotonic() < hard_end and graph.processes[SIM.name].poll() is None:
         executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
         if not rss_warm and now >= warm_at:
             rss_warm = _rss(procs)
         if now - t0 > 5:  # keep the last reading before the twin ends
-            rss_end, cpu_end = _rss(procs), _cpu(procs)
+            rss_end.update(_rss(procs))
+            cpu_end.update(_cpu(procs))
+        if stopping is None and now >= stop_at:
+            # the twin ends itself (exit_when_done) a little after its current simulated time,
+            # publishing its final counters first
+            status = counters.statuses.get('gear_twin/twin_sim')
+            simulated = float(status.value('simulated_s')) if status is not None else 0.0
+            stopping = client.set_parameters([Parameter('duration_s',
+                                                        value=simulated + 1.0)])
     wall = time.monotonic() - t0
     drain_end = time.monotonic() + 4.0  # te_node's and diagnostics' last statuses
     while time.monotonic() < drain_end:
         executor.spin_once(timeout_sec=0.05)
-    rss_end.update({k: v for k, v in _rss(procs).items()})
     graph.stop(drain_s=0.5)
     sim = counters.statuses.get('gear_twin/twin_sim')
     te = counters.statuses.get('gear_twin/te_node')
-    diag = counters.statuses.get('gear_twin/gear_diagnosis')
 
     def value(status, key):
         return None if status is None or status.value(key) is None else int(status.value(key))
@@ -159,7 +177,6 @@ def main() -> None:
     expected_windows = counters.samples[topics.TE.name] // window
     topics_out['/diagnostics (diagnoses)'] = {
         'unit': 'windows', 'expected_from_te': expected_windows,
-        'published_windows_analysed': None if diag is None else diag.value('windows_analysed'),
         'received_probe': len(counters.diagnoses),
         'lost': expected_windows - len(counters.diagnoses),
     }
@@ -181,6 +198,7 @@ def main() -> None:
     verdicts = {v for _, v, _ in counters.diagnoses}
     result = {
         'minutes': args.minutes, 'pit': args.pit, 'wall_s': round(wall, 1),
+        'simulated_s': None if sim is None else float(sim.value('simulated_s') or 0),
         'real_time_factor': None if sim is None else float(sim.value('real_time_factor') or 0),
         'topics': topics_out,
         'total_lost': sum(t.get('lost') or 0 for t in topics_out.values()),

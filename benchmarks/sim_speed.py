@@ -2,7 +2,9 @@
 
 Prints one JSON object. Single process; the healthy and the paper-pit runs are timed in
 alternating chunks of the same run of this script (best of several: the machine is shared), so
-their ratio is not skewed by the other jobs' load.
+their ratio is not skewed by the other jobs' load. Besides the wall-clock real-time factor it
+reports the CPU-time one (simulated time / CPU seconds of this process): what one core costs,
+less disturbed by the other jobs sharing the machine.
 Reproduce: .venv/bin/python benchmarks/sim_speed.py [--pit]   (--pit: the pitted case first)
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -55,14 +58,16 @@ def main() -> None:
     sims = {pit: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit))
             for pit in cases}
     walls: dict[str, list[float]] = {pit: [] for pit in cases}
+    cpus: dict[str, list[float]] = {pit: [] for pit in cases}
     steps = 0
     for sim in sims.values():
         sim.advance(0.002)  # compile / load the numba cache
     for _ in range(REPEATS):
         for pit, sim in sims.items():
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.process_time()
             chunk = sim.advance(CHUNK_S)
             walls[pit].append(time.perf_counter() - start)
+            cpus[pit].append(time.process_time() - cpu_start)
             steps = chunk.steps.time_s.size
     main_case = sims[cases[0]]
     dt = main_case.dt_s
@@ -81,14 +86,20 @@ def main() -> None:
             'steps_per_s': steps / best,
             'us_per_step': best / steps * 1e6,
             'real_time_factor': steps * dt / best,
+            'cpu_s_best': min(cpus[pit]),
+            'cpu_real_time_factor': steps * dt / min(cpus[pit]),
             'ross_ratio': ROSS_S_PER_STEP / (best / steps),
             'cells_us_per_step': cells_us,
             'newmark_contact_us_per_step': loop_us,
             'mean_contact_iterations': iterations,
         }
     result['real_time_factor'] = result[cases[0]]['real_time_factor']
+    result['cpu_real_time_factor'] = result[cases[0]]['cpu_real_time_factor']
     result['healthy_over_pitted_speed'] = (result['none']['real_time_factor']
                                            / result['paper']['real_time_factor'])
+    result['healthy_over_pitted_cpu'] = (result['none']['cpu_real_time_factor']
+                                         / result['paper']['cpu_real_time_factor'])
+    result['load_average_1min'] = os.getloadavg()[0]
     print(json.dumps(result))
 
 

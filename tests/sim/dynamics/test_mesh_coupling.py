@@ -124,7 +124,8 @@ def test_encoder_edges_from_the_step_interpolant_are_far_below_one_tick() -> Non
 
     sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit='paper',
                                       encoders=False))
-    steps = sim.advance(0.02).steps
+    n = 2 * round(0.01 / sim.dt_s)  # ~0.02 s, an even step count: both samplings end together
+    steps = sim.advance(n * sim.dt_s).steps
     fine_timer = Timer(frequency_hz=1e11, counter_bits=32)  # 10 ps ticks
     encoder = Encoder('pinion', 'pinion', 2500, 3)
     edges = []
@@ -133,7 +134,8 @@ def test_encoder_edges_from_the_step_interpolant_are_far_below_one_tick() -> Non
             steps.time_s[::every], steps.pinion_encoder_angle_rad[::every],
             steps.pinion_encoder_speed_rad_s[::every])
         edges.append(np.unwrap(batch.edge_ticks.astype(float), period=2.0**32) * 1e-11)
-    assert edges[0].size == edges[1].size == 1500
+    assert edges[0].size == edges[1].size
+    assert abs(edges[0].size - 2500 * 30.0 * n * sim.dt_s) <= 1.0
     # cubic Hermite error ~ dt^4: every second step still lands within 5 % of an 80 MHz tick,
     # so every step is ~16 x closer
     assert np.max(np.abs(edges[0] - edges[1])) < 0.05 / 80e6

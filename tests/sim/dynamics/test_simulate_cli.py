@@ -22,7 +22,7 @@ def test_simulate_writes_config_edges_and_true_te(tmp_path: Path,
     result = json.loads(capsys.readouterr().out)
     assert set(result) >= {'real_time_factor', 'time_step_s', 'steps', 'simulated_s', 'bag'}
     assert result['steps'] == round(0.05 / result['time_step_s'])
-    assert result['simulated_s'] == pytest.approx(0.05)
+    assert result['simulated_s'] == pytest.approx(0.05, abs=0.5 * result['time_step_s'])
     run = load_run(bag)
     assert run.config.operating_point.load_stage == 7
     assert run.config.scenario.pits and run.config.model['time_step_s'] == result['time_step_s']

@@ -3,6 +3,7 @@
 python -m gear_twin_sim.dynamics.studies mode-scan   # what a ~2400 Hz mesh mode needs
 python -m gear_twin_sim.dynamics.studies h5          # 5th mesh harmonic at 30 Hz, KS7
 python -m gear_twin_sim.dynamics.studies dt          # time-step convergence of H1..H6
+python -m gear_twin_sim.dynamics.studies sidebands   # healthy TE lines off the mesh harmonics
 """
 
 from __future__ import annotations
@@ -114,29 +115,55 @@ def h5_check(time_step_s: float | None = None, rig_file: str | None = None) -> d
     return out
 
 
-def dt_study() -> dict[str, Any]:
-    """Change of mesh harmonics 1..6 when halving dt, at several speeds (load stage 7)."""
+def _hunting_te(speed_hz: float, dt: float, pit: str = 'none') -> tuple[np.ndarray, float]:
+    """TE (um) over the second hunting period of a run, dt adjusted to whole steps in it."""
     from gear_twin_sim.simulation import Simulation, SimulationConfig
 
-    def harmonics(dt: float, speed: float, pit: str) -> np.ndarray:
-        sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=speed, pit=pit,
-                                          time_step_s=dt, encoders=False))
-        period = 3.0 / speed
-        sim.advance(period)
-        te = sim.advance(period).steps.te_um[-round(period / dt):]
-        return mesh_harmonics(te, HUNTING_MESH_PERIODS)
+    period = 3.0 / speed_hz  # 3 pinion revolutions = 48 mesh periods
+    steps = round(period / dt)  # whole steps per hunting period: no spectral leakage
+    sim = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=speed_hz, pit=pit,
+                                      time_step_s=period / steps, encoders=False))
+    sim.advance(period)
+    return sim.advance(period).steps.te_um[-steps:], period / steps
 
+
+def dt_study(time_step_s: float | None = None) -> dict[str, Any]:
+    """Change of mesh harmonics 1..6 when halving dt, at several speeds (load stage 7)."""
+    dt0 = time_step_s or load_rig_model().time_step_s
     rows = []
-    cases = [(speed, pit, dt) for speed, pit in ((30.0, 'none'), (30.0, 'paper'),
-                                                 (20.0, 'none'), (45.0, 'none'))
-             for dt in (2e-5, 1e-5, 8e-6, 5e-6)]
-    cases += [(speed, 'none', 8e-6) for speed in (10.0, 15.0, 25.0, 50.0)]
+    cases = [(speed, 'none', dt) for speed in (30.0, 45.0) for dt in (1e-5, 8e-6, dt0, 5e-6)]
+    cases += [(30.0, 'paper', dt0)]
+    cases += [(speed, 'none', dt0) for speed in (10.0, 20.0, 50.0)]
     for speed, pit, dt in cases:
-        a, b = harmonics(dt, speed, pit), harmonics(dt / 2, speed, pit)
-        rows.append({'speed_hz': speed, 'pit': pit, 'dt_s': dt,
-                     'steps_per_mesh_period': 1.0 / (16 * speed * dt),
+        coarse, dt_used = _hunting_te(speed, dt, pit)
+        a = mesh_harmonics(coarse, HUNTING_MESH_PERIODS)
+        b = mesh_harmonics(_hunting_te(speed, dt / 2, pit)[0], HUNTING_MESH_PERIODS)
+        rows.append({'speed_hz': speed, 'pit': pit, 'dt_s': dt_used,
+                     'steps_per_mesh_period': 1.0 / (16 * speed * dt_used),
                      'max_change_percent': float(np.max(np.abs(a - b) / b) * 100),
                      'change_percent_h1_h6': (np.abs(a - b) / b * 100).round(3).tolist()})
+    return {'rows': rows}
+
+
+def sideband_study(time_step_s: float | None = None) -> dict[str, Any]:
+    """Largest TE line off the mesh harmonics of a healthy 30 Hz, KS7 run, dB below H1.
+
+    A healthy TE repeats every mesh period, so on the hunting-period grid every line that is
+    not a mesh harmonic is a numerical artefact (orders up to 20 are searched).
+    """
+    dt0 = time_step_s or load_rig_model().time_step_s
+    rows = []
+    for dt in sorted({dt0, 8e-6, dt0 / 2}, reverse=True):
+        te, dt_used = _hunting_te(30.0, dt)
+        spectrum = np.abs(np.fft.rfft(te - te.mean())) * 2.0 / te.size
+        bins = np.arange(1, HUNTING_MESH_PERIODS * 20)
+        off = bins[bins % HUNTING_MESH_PERIODS != 0]
+        worst = int(off[np.argmax(spectrum[off])])
+        rows.append({'dt_s': dt_used, 'h1_um': float(spectrum[HUNTING_MESH_PERIODS]),
+                     'largest_off_harmonic_um': float(spectrum[worst]),
+                     'its_mesh_order': worst / HUNTING_MESH_PERIODS,
+                     'db_below_h1': float(20 * np.log10(spectrum[HUNTING_MESH_PERIODS]
+                                                        / spectrum[worst]))})
     return {'rows': rows}
 
 
@@ -179,7 +206,7 @@ def modes_summary(rig_file: str | None) -> dict[str, Any]:
 def main() -> None:
     """Run one study and print its JSON (or write a variant rig file)."""
     parser = argparse.ArgumentParser(prog='python -m gear_twin_sim.dynamics.studies')
-    parser.add_argument('study', choices=('mode-scan', 'h5', 'dt', 'variant'))
+    parser.add_argument('study', choices=('mode-scan', 'h5', 'dt', 'sidebands', 'variant'))
     parser.add_argument('--rig', help='rig TOML for h5 (default: packaged FZG rig)')
     parser.add_argument('--pinion-d', type=float, default=0.03)
     parser.add_argument('--gear-d', type=float, default=0.045)
@@ -201,7 +228,8 @@ def main() -> None:
         result = {'rig': args.rig or 'packaged', 'mode_near_2400_hz': modes_summary(args.rig),
                   **h5_check(rig_file=args.rig)}
     else:
-        result = {'mode-scan': mode_scan, 'dt': dt_study}[args.study]()
+        result = {'mode-scan': mode_scan, 'dt': dt_study,
+                  'sidebands': sideband_study}[args.study]()
     print(json.dumps(result))
 
 

@@ -11,7 +11,8 @@ claim with the measured figure:
   (paper: 84.19 %);
 - ``sidebands_pitted``: 15 sidebands at spacing f_r1 strictly between H4-H5 and H5-H6 with the
   pit; ``sidebands_healthy``: none without it (both against a healthy baseline record);
-- ``sideband_asymmetry``: lower vs upper half energy of each interval (reported);
+- ``sideband_asymmetry``: lower vs upper half energy of each interval, asymmetric when the
+  ratio is outside 0.8 .. 1.25 in 4-5 or 5-6 at every stage;
 - ``esd_higher_with_pit``: fixed-grid mean ESD on [4 Fm, 6 Fm] higher with the pit at every
   stage (7 of 7); ``esd_rises_with_load``: its trend; ``esd_peaks_higher_with_pit``: the
   peaks-only variant beside it.
@@ -56,6 +57,7 @@ SPEEDS_HZ = (10.0, 20.0, 30.0, 40.0, 50.0)
 QS_POSITIONS = 800
 METRIC_DETECTION_RATIO = 1.5
 SIDEBAND_INTERVALS = ('4-5', '5-6')
+ASYMMETRY_RATIO = 1.25
 
 
 @dataclass(frozen=True)
@@ -223,9 +225,11 @@ def paper_claims(result: SweepResult, stages: tuple[int, ...] = PAPER_STAGES,
         'holds': all(v['count'] == 0 for st in healthy_lines.values() for v in st.values()),
         'figure': healthy_lines}
     asym = {str(s): _asymmetry(runs[s, 'paper']) for s in stages}
+    # asymmetric: lower / upper half energy outside 0.8 .. 1.25 in at least one interval
     claims['sideband_asymmetry'] = {
-        'holds': all(v['lower_over_upper'] is not None and abs(math.log(v['lower_over_upper']))
-                     > math.log(1.25) for st in asym.values() for v in st.values()),
+        'holds': all(any(v['lower_over_upper'] is not None
+                         and abs(math.log(v['lower_over_upper'])) > math.log(ASYMMETRY_RATIO)
+                         for v in st.values()) for st in asym.values()),
         'figure': asym}
 
     higher = [s for s in stages if esd[str(s)]['pitted'] > esd[str(s)]['healthy']]

@@ -29,6 +29,7 @@ from collections.abc import Callable
 import numpy as np
 from rclpy.node import Node
 
+from gear_encoders.angular_method import INTERPOLATIONS
 from gear_encoders.errors import EncoderDataError
 from gear_encoders.stream import StreamingReconstructor, StreamUpdate
 from gear_msgs_py import codecs, topics
@@ -51,6 +52,9 @@ class TeNode(Node):
         self.interpolation = declare(self, 'interpolation', 'linear',
                                      "gear angle interpolation: 'linear' or 'cubic'",
                                      read_only=True)
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f'interpolation must be one of {INTERPOLATIONS}, '
+                             f'got {self.interpolation!r}')
         period = declare(self, 'status_period_s', 1.0, 'summary status period, s',
                          low=0.1, high=60.0, read_only=True)
         self.status_period_s = period

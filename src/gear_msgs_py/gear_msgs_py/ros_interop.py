@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -71,8 +72,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until Ctrl-C/SIGTERM, shut down cleanly.
 
     The node's ``close()`` method, if it has one, runs on every exit path (it is where recorders
-    close their bags). A ValueError while the node is built (a bad parameter, a missing bag,
-    an existing output) prints one line ``<Node>: error: ...`` and returns 2, no traceback.
+    close their bags). A ValueError or rclpy ParameterException while the node is built (a
+    parameter out of range or of the wrong type, a missing bag, an existing output) prints one
+    line ``<executable>: error: ...`` and returns 2, no traceback.
     """
     rclpy.init(args=args)
     node = None
@@ -81,7 +83,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:  # a bad parameter or input at start-up: one line, no traceback
+    except (ValueError, ParameterException) as exc:  # bad start-up input: one line, exit 2
         if node is not None:
             raise
         print(f'{Path(sys.argv[0]).name}: error: {exc}', file=sys.stderr)

@@ -28,6 +28,7 @@ encoder imperfections on, speed 10-50 Hz, and the pit on a gear tooth.
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -404,6 +405,8 @@ def run_paper(
     result['record_revs'] = record_revs
     result['settle_revs'] = SETTLE_REVS
     result['wall_s'] = time.perf_counter() - start
+    result['load_average_1min'] = os.getloadavg()[0]
+    result['cpu_count'] = os.cpu_count()
     (out / 'paper.json').write_text(json.dumps(_finite(result), indent=1))
     return PaperRun(result, paper, sens)
 

@@ -39,7 +39,7 @@ def paper_figures(result: SweepResult, claims: dict[str, Any], directory: str | 
         a = runs[p].analysis
         fm = a.mesh_frequency_hz
         freq, amp = a.spectrum.frequency_hz, a.spectrum.normalised
-        keep = freq <= 10.5 * fm
+        keep = (freq > 0.5 * a.pinion_rotation_hz) & (freq <= 10.5 * fm)  # no DC bin
         ax.plot(freq[keep], amp[keep], lw=0.6, color='k')
         for k, h in enumerate(a.harmonic_amplitudes, start=1):
             ax.annotate(f'{k}', (k * fm, h), textcoords='offset points', xytext=(0, 3),
@@ -122,7 +122,8 @@ def sensitivity_figures(summary: dict[str, Any], directory: str | Path) -> list[
         axes[1].plot(scales, [r['esd_ratio'] for r in entry['rows']], 'o-',
                      label=f'stage {stage}')
     axes[0].axhline(1e-4, color='k', ls='--', lw=0.7)
-    axes[0].set_title('sideband ratio vs baseline (threshold 1e-4)', fontsize=9)
+    axes[0].set_title('sideband ratio vs baseline (threshold 1e-4; 0 drawn at 1e-7)',
+                      fontsize=9)
     axes[1].axhline(1.5, color='k', ls='--', lw=0.7)
     axes[1].set_title('mean_esd_abs / baseline (threshold 1.5)', fontsize=9)
     for ax in axes:

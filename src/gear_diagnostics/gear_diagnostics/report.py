@@ -267,7 +267,9 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any]) -> 
         '```',
         '',
         f"This run: {result['scenarios']} scenarios ({result['reused_scenarios']} reused from "
-        f"the cache), wall time {result['wall_s']:.0f} s on this 2-core machine, simulation "
+        f"the cache), wall time {result['wall_s']:.0f} s on this {result.get('cpu_count', 2)}-core "
+        f"machine (1-min load average {result.get('load_average_1min', float('nan')):.1f} at the "
+        "end, shared with other jobs), simulation "
         f"code version `{result['code_version']}`. Tables: `out/paper/paper/sweep.csv` and "
         '`out/paper/sensitivity/sweep.csv` (every analysis key of every scenario).',
         '',

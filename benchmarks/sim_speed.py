@@ -5,7 +5,7 @@ alternating chunks of the same run of this script (best of several: the machine 
 their ratio is not skewed by the other jobs' load. Besides the wall-clock real-time factor it
 reports the CPU-time one (simulated time / CPU seconds of this process): what one core costs,
 less disturbed by the other jobs sharing the machine.
-Reproduce: .venv/bin/python benchmarks/sim_speed.py [--pit]   (--pit: the pitted case first)
+Reproduce: .venv/bin/python benchmarks/sim_speed.py [--pit] [--dt S]   (--pit: pitted case first)
 """
 
 from __future__ import annotations
@@ -53,9 +53,11 @@ def main() -> None:
     """Time healthy and pitted runs in alternation and print the JSON object."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--pit', action='store_true', help='report the paper-pit case first')
+    parser.add_argument('--dt', type=float, default=None, help='time step (s); default: rig file')
     args = parser.parse_args()
     cases = ('paper', 'none') if args.pit else ('none', 'paper')
-    sims = {pit: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit))
+    sims = {pit: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit,
+                                             time_step_s=args.dt))
             for pit in cases}
     walls: dict[str, list[float]] = {pit: [] for pit in cases}
     cpus: dict[str, list[float]] = {pit: [] for pit in cases}

@@ -252,10 +252,20 @@ def contact_solve(
     r = work[WORK_FIXED + m:WORK_FIXED + 2 * m]
     s_max = 0.0
     z_max = 0.0
+    # The cells of a spur line share s, hence R and (without crowning) Delta and w: a logarithm
+    # equal to the previous cell's argument is reused (bit-identical, ~20 times fewer logs).
+    last_radius = -1.0
+    last_a = 0.0
     for c in range(n_cells):
         s_max = max(s_max, abs(line[c]))
         z_max = max(z_max, abs(axial[c]))
-        a[c] = offset - 0.5 * math.log(radius[c]) if coefficient != 0.0 else 0.0
+        if coefficient == 0.0:
+            a[c] = 0.0
+        else:
+            if radius[c] != last_radius:
+                last_radius = radius[c]
+                last_a = offset - 0.5 * math.log(last_radius)
+            a[c] = last_a
         w[c] = 0.0
         if memory_pair[c] == pair[c] and memory[0, c] > 0.0:
             delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
@@ -265,6 +275,8 @@ def contact_solve(
         h[:] = 0.0
         big_g[:, :] = 0.0
         changed = False
+        last_w = -1.0
+        log_w = 0.0
         for c in range(n_cells):
             delta = p[0] + line[c] * p[1] + axial[c] * p[2] - separation[c]
             if w[c] <= 0.0:
@@ -275,7 +287,9 @@ def contact_solve(
                 # joins the contact set: start from the linear estimate at a typical load
                 w[c] = delta / (compliance[c] + coefficient * (a[c] - 0.5 * math.log(3.0e5)))
             if coefficient != 0.0:
-                log_w = math.log(w[c])
+                if w[c] != last_w:
+                    last_w = w[c]
+                    log_w = math.log(last_w)
                 slope = compliance[c] + coefficient * (a[c] - 0.5 - 0.5 * log_w)
                 r[c] = compliance[c] * w[c] + coefficient * w[c] * (a[c] - 0.5 * log_w) - delta
             else:

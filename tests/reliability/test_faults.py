@@ -7,7 +7,7 @@ a full disk stops the recorder cleanly with the bag so far intact."""
 from __future__ import annotations
 
 import json
-import shutil
+import resource
 import signal
 import subprocess
 import sys
@@ -146,28 +146,43 @@ def test_sigkilled_recorder_is_recovered_losing_at_most_one_flush_interval(fault
         assert all(b == ref.get(b.first_index, b) for b in got)  # intact, byte for byte
 
 
-@pytest.fixture(scope='module')
-def tiny_disk():
-    """A command prefix that runs a program with a 512 kB tmpfs mounted at /tmp/gear_twin_full."""
-    mount = Path('/tmp/gear_twin_full')
-    mount.mkdir(exist_ok=True)
+DISK_BYTES = 512 * 1024
+
+
+def _can_mount_tmpfs(mount: Path) -> bool:
     probe = subprocess.run(['unshare', '-rm', 'sh', '-c',
-                            f'mount -t tmpfs -o size=512k none {mount}'], capture_output=True)
-    assert probe.returncode == 0, f'cannot mount a tmpfs: {probe.stderr!r}'
-    return mount
+                            f'mount -t tmpfs -o size={DISK_BYTES} none {mount}'],
+                           capture_output=True)
+    return probe.returncode == 0
 
 
-def test_full_disk_stops_the_recorder_cleanly_and_keeps_the_bag(tiny_disk, ros_env, tmp_path):
+def test_full_disk_stops_the_recorder_cleanly_and_keeps_the_bag(ros_env, tmp_path):
+    """A 512 kB tmpfs (mounted in a user namespace); where that is not allowed, the same
+    limit as RLIMIT_FSIZE, an injected write error (EFBIG) on the same code path."""
     run = synthetic_run(duration_s=3.0)
     source = run.write_bag(tmp_path / 'source')
+    mount = Path('/tmp/gear_twin_full')
+    mount.mkdir(exist_ok=True)
+    tmpfs = _can_mount_tmpfs(mount)
+    where = mount if tmpfs else tmp_path / 'limited'
+    where.mkdir(exist_ok=True)
     recorder = node_command(RECORDER, None, parameters={
-        'output': str(tiny_disk / 'bag'), 'flush_interval_s': '0.1'})
+        'output': str(where / 'bag'), 'flush_interval_s': '0.1'})
     gear_bag = Path(sys.executable).parent / 'gear-bag'
-    script = (f'mount -t tmpfs -o size=512k none {tiny_disk} && '
-              f'{" ".join(recorder)} ; echo "exit=$?" ; '
-              f'{gear_bag} recover {tiny_disk}/bag {tmp_path}/kept --json')
-    proc = subprocess.Popen(['unshare', '-rm', 'sh', '-c', script], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    unlimited = '' if tmpfs else 'ulimit -f unlimited ; '  # for the recovery
+    script = (f'{" ".join(recorder)} ; rc=$? ; {unlimited}echo "exit=$rc" ; '
+              f'{gear_bag} recover {where}/bag {tmp_path}/kept --json')
+    if tmpfs:
+        command = ['unshare', '-rm', 'sh', '-c',
+                   f'mount -t tmpfs -o size={DISK_BYTES} none {mount} && {script}']
+        limit = None
+    else:
+        command = ['sh', '-c', script]
+
+        def limit():
+            resource.setrlimit(resource.RLIMIT_FSIZE, (DISK_BYTES, resource.RLIM_INFINITY))
+    proc = subprocess.Popen(command, env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=limit)
     player = subprocess.run(node_command(PLAYER, None, parameters={
         'bag': str(source), 'rate': '2.0', 'wait_for_subscribers_s': '30.0',
         'start_delay_s': '0.5'}), env=ros_env, capture_output=True, text=True, timeout=90)
@@ -177,13 +192,13 @@ def test_full_disk_stops_the_recorder_cleanly_and_keeps_the_bag(tiny_disk, ros_e
     except subprocess.TimeoutExpired:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
-    assert 'exit=1' in out, (out, err)
-    assert 'No space left on device' in err and 'Traceback' not in err
-    assert f'gear-bag recover {tiny_disk}/bag' in err
+    assert 'exit=1' in out, (out[-3000:], err[-3000:])
+    full = 'No space left on device' if tmpfs else 'File too large'
+    assert full in err and 'Traceback' not in err, err
+    assert f'gear-bag recover {where}/bag' in err
     kept = load_run(tmp_path / 'kept')
     assert kept.config == load_run(source).config
     ref = {(b.encoder, b.first_index): b for _, b in run.batches}
     batches = [b for bs in kept.edge_batches.values() for b in bs]
     assert batches and all(b == ref[(b.encoder, b.first_index)] for b in batches)
     assert len(batches) < len(ref)  # the disk did fill up
-    shutil.rmtree(tmp_path / 'kept')

@@ -179,6 +179,43 @@ def _sensitivity(summary: dict[str, Any], mode: dict[str, Any]) -> list[str]:
     return lines
 
 
+def healthy_drift(out_dir: Path, version: str, stages: list[int]) -> dict[str, float]:
+    """Largest relative change of H1..H6 between the two healthy windows of each stage.
+
+    Returns {stage: max |H_k(B) - H_k(A)| / H_k(A)} from the cached healthy runs (absolute
+    amplitudes of window A = the baseline record and window B = the healthy record).
+
+    Raises:
+        ReportError: a healthy run is missing from the cache.
+    """
+    import numpy as np
+
+    from gear_diagnostics.analysis import analyze_te
+    from gear_diagnostics.sweep import (
+        Scenario,
+        load_scenario_te,
+        record_start_revs,
+        scenario_key,
+    )
+    from gear_diagnostics.sweep import _te_window as te_window
+
+    out = {}
+    for stage in stages:
+        scenario = Scenario(load_stage=stage, record_revs=30)
+        try:
+            te, config = load_scenario_te(out_dir / 'cache', scenario_key(scenario, version))
+        except ValueError as exc:
+            raise ReportError(str(exc)) from None
+        pulses = config.encoders[0].pulses_per_rev
+        a = analyze_te(te_window(te, scenario.settle_revs, scenario.record_revs, pulses), config)
+        b = analyze_te(te_window(te, record_start_revs(scenario), scenario.record_revs, pulses),
+                       config)
+        ha = np.array(a.harmonic_amplitudes[:6]) * a.spectrum.maximum
+        hb = np.array(b.harmonic_amplitudes[:6]) * b.spectrum.maximum
+        out[str(stage)] = float(np.max(np.abs(hb - ha) / ha))
+    return out
+
+
 def measured_log_roundtrip(out_dir: Path, version: str) -> dict[str, Any]:
     """Replay the stage-7 pitted run as counter-value CSV logs through ``gear-bag import-log``.
 
@@ -247,16 +284,26 @@ def write_report(out_dir: str | Path, doc: str | Path = 'docs/validation.md',
         copied.append(Path(shutil.copy(src, fig_dir / src.name)))
     fig_link = Path(os.path.relpath(fig_dir.resolve(), doc_path.parent.resolve()))
     roundtrip = measured_log_roundtrip(out, result['code_version'])
-    text = _document(result, fig_link, roundtrip)
+    drift = healthy_drift(out, result['code_version'], sorted(int(k) for k in result['esd']))
+    text = _document(result, fig_link, roundtrip, drift)
     doc_path.parent.mkdir(parents=True, exist_ok=True)
     doc_path.write_text(text)
     return doc_path, copied
 
 
-def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any]) -> str:
+def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
+              drift: dict[str, float]) -> str:
     c = result['claims']
     mode = c['mode_near_5fm']['figure']
     revs = result['record_revs']
+    healthy = [v for st in c['sidebands_healthy']['figure'].values() for v in st.values()]
+    healthy_max = max(v['all_peaks'] for v in healthy)
+    healthy_orders = ', '.join(f'{o:g}' for o in sorted({o for v in healthy
+                                                          for o in v['other_orders']}))
+    speeds = result.get('sensitivity', {}).get('speed', {})
+    healthy_fault_speeds = ', '.join(f for f, e in speeds.items()
+                                     if e['verdict_healthy'] == 'fault') or 'no'
+
     lines = [
         '# Validation: the paper\'s findings reproduced by the twin (issue 8)',
         '',
@@ -362,16 +409,18 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any]) -> 
         '84.19 % mode needs an effective inertia at the mesh about five times the gear bodies\', '
         'which its (unpublished) rig must have had. We keep the plausible rig and report the '
         'claim as not reproduced.',
-        '- **Healthy records against a healthy baseline show up to one peak per interval** '
-        '(and the verdict "fault" at 30 Hz, see the verdict column; at 30-50 Hz in the speed '
-        'study): the peak sits on the native bin next to H5 or H6 (order 79.97 or 95.97), not '
-        'on the f_r1 grid. The harmonic amplitudes of the '
-        'healthy run differ slightly between two stretches of the run (a few 1e-4 relative), and '
+        f'- **Healthy records against a healthy baseline show up to {healthy_max} peaks per '
+        'interval** (and the verdict "fault" at 30 Hz, see the verdict column; in the speed '
+        f'study at {healthy_fault_speeds} Hz): the peaks sit on native bins within 2 bins of H5 '
+        f'or H6 (orders {healthy_orders}), not on the f_r1 grid. The harmonic amplitudes '
+        'H1..H6 of the healthy run differ slightly between its two stretches (largest '
+        'relative change '
+        f'{min(drift.values()):.1e} .. {max(drift.values()):.1e} over the stages), and '
         'the excess spectrum sqrt(A^2 - A0^2) keeps the Blackman skirt of that difference. No '
         'line at f_r1 spacing appears, so `sidebands_healthy` holds as the paper states it; the '
         'spurious verdict is a limitation of the diagnostics\' baseline mode (fix proposed to '
-        'the diagnostics owner: exclude the +-1 native bins of each mesh harmonic from the '
-        'excess-spectrum sideband search).',
+        'the diagnostics owner: exclude the +-2 native bins (Blackman main lobe) of each mesh '
+        'harmonic from the excess-spectrum sideband search).',
         '- **Mean ESD rises only a few per cent with the pit** (pitted / healthy '
         f"{min(c['esd_higher_with_pit']['figure']['ratio_pitted_over_healthy'].values()):.3f}"
         f" .. {max(c['esd_higher_with_pit']['figure']['ratio_pitted_over_healthy'].values()):.3f}"

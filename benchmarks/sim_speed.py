@@ -54,6 +54,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--pit', action='store_true', help='report the paper-pit case first')
     parser.add_argument('--dt', type=float, default=None, help='time step (s); default: rig file')
+    parser.add_argument('--chunk-s', type=float, default=CHUNK_S, help='simulated s per chunk')
+    parser.add_argument('--repeats', type=int, default=REPEATS, help='chunks per case (best of)')
     args = parser.parse_args()
     cases = ('paper', 'none') if args.pit else ('none', 'paper')
     sims = {pit: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit,
@@ -64,10 +66,10 @@ def main() -> None:
     steps = 0
     for sim in sims.values():
         sim.advance(0.002)  # compile / load the numba cache
-    for _ in range(REPEATS):
+    for _ in range(args.repeats):
         for pit, sim in sims.items():
             start, cpu_start = time.perf_counter(), time.process_time()
-            chunk = sim.advance(CHUNK_S)
+            chunk = sim.advance(args.chunk_s)
             walls[pit].append(time.perf_counter() - start)
             cpus[pit].append(time.process_time() - cpu_start)
             steps = chunk.steps.time_s.size

@@ -301,8 +301,8 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
     healthy_orders = ', '.join(f'{o:g}' for o in sorted({o for v in healthy
                                                           for o in v['other_orders']}))
     speeds = result.get('sensitivity', {}).get('speed', {})
-    healthy_fault_speeds = ', '.join(f for f, e in speeds.items()
-                                     if e['verdict_healthy'] == 'fault') or 'no'
+    fault_speeds = ', '.join(f for f, e in speeds.items() if e['verdict_healthy'] == 'fault')
+    speed_note = f'; in the speed study at {fault_speeds} Hz' if fault_speeds else ''
 
     lines = [
         '# Validation: the paper\'s findings reproduced by the twin (issue 8)',
@@ -410,8 +410,8 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
         'which its (unpublished) rig must have had. We keep the plausible rig and report the '
         'claim as not reproduced.',
         f'- **Healthy records against a healthy baseline show up to {healthy_max} peaks per '
-        'interval** (and the verdict "fault" at 30 Hz, see the verdict column; in the speed '
-        f'study at {healthy_fault_speeds} Hz): the peaks sit on native bins within 2 bins of H5 '
+        f'interval** (and the verdict "fault" at 30 Hz, see the verdict column{speed_note}): '
+        'the peaks sit on native bins within 2 bins of H5 '
         f'or H6 (orders {healthy_orders}), not on the f_r1 grid. The harmonic amplitudes '
         'H1..H6 of the healthy run differ slightly between its two stretches (largest '
         'relative change '

@@ -103,18 +103,6 @@ def recorded_counts(bag: Path) -> dict[str, int]:
     return counts
 
 
-def wait_until_recorded(bag: Path, expected: dict[str, int], timeout_s: float = 90.0) -> None:
-    """Wait until the recorder has every expected message (a loaded machine can lag seconds)."""
-    import time
-
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        counts = recorded_counts(bag)
-        if all(counts.get(topic, 0) >= n for topic, n in expected.items()):
-            return
-        time.sleep(0.5)
-
-
 def statuses(bag: Path, name: str) -> list:
     """Every DiagnosticStatus called ``name`` recorded in a bag, in order."""
     from gear_msgs_py import codecs
@@ -125,3 +113,27 @@ def statuses(bag: Path, name: str) -> list:
         if msg.topic == '/diagnostics':
             out += [s for s in codecs.decode_diagnostics(msg.data) if s.name == name]
     return out
+
+
+def wait_for(predicate, timeout_s: float = 120.0) -> bool:
+    """Poll ``predicate()`` (exceptions count as False) until it holds or the time is up."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if predicate():
+                return True
+        except Exception:  # a bag being written may not be readable at every instant
+            pass
+        time.sleep(0.5)
+    return False
+
+
+def te_node_counts(bag: Path) -> dict[str, int]:
+    """Edge counts of te_node's last status in a bag (empty before the first status)."""
+    found = statuses(bag, 'gear_twin/te_node')
+    if not found:
+        return {}
+    last = found[-1]
+    return {name: int(last.value(f'{name}_edges') or 0) for name in ('pinion', 'gear')}

@@ -22,7 +22,7 @@ from gear_twin_sim.graph import DIAGNOSTICS, PLAYER, RECORDER, TE, node_command
 from gear_twin_sim.launcher import GraphRun
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_run import RB1_M, statuses, synthetic_run, wait_until_recorded
+from synthetic_run import RB1_M, statuses, synthetic_run, te_node_counts, wait_for
 
 
 @pytest.fixture(scope='module')
@@ -44,10 +44,17 @@ def replayed(tmp_path_factory, ros_env_module):
                 'start_delay_s': '1.5'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-3000:]
-        # every edge message the player sent, and the three windows' diagnoses
-        wait_until_recorded(recorded, {'/encoders/pinion/edges': len(run.batches) // 2,
-                                       '/encoders/gear/edges': len(run.batches) // 2})
-        graph.wait(3.0)
+        # until te_node has taken every edge and the recorder holds every TE sample and diagnosis
+        expected = {n: len(run.stream(n)) for n in ('pinion', 'gear')}
+        samples = len(reconstruct(run.stream('pinion'), run.stream('gear'), run.config).te_rad)
+
+        def settled() -> bool:
+            rec = load_run(recorded)
+            return (te_node_counts(recorded) == expected and rec.te is not None
+                    and len(rec.te) == samples
+                    and len(statuses(recorded, 'gear_twin/gear_diagnosis')) >= 4)
+
+        wait_for(settled)
     finally:
         codes = graph.stop()
     assert all(c == 0 for c in codes.values()), (codes, [

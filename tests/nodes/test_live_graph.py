@@ -29,7 +29,7 @@ from gear_twin_sim.graph import (
 from gear_twin_sim.launcher import GraphRun
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_run import recorded_counts, statuses, wait_until_recorded
+from synthetic_run import recorded_counts, statuses, te_node_counts, wait_for
 
 WINDOW_PERIODS = 3  # 9 pinion revolutions = 0.3 s at 30 Hz
 SIM_S = 1.5
@@ -54,13 +54,7 @@ def run_graph(tmp: Path, env: dict, pit: str, during=None, sim_s: float = SIM_S,
     try:
         if during is not None:
             during(graph)
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            done = [s for s in statuses_live(bag) if s == 'finished']
-            if done:
-                break
-            time.sleep(0.5)
-        time.sleep(2.0)
+        wait_for(lambda: settled(bag, strict=during is None), timeout_s=180)
     finally:
         codes = graph.stop()
     logs = {p.name: p.read_text()[-1500:] for p in (tmp / f'logs_{pit}').glob('*.log')}
@@ -68,16 +62,28 @@ def run_graph(tmp: Path, env: dict, pit: str, during=None, sim_s: float = SIM_S,
     return bag
 
 
+def settled(bag: Path, strict: bool) -> bool:
+    """The twin has finished and the rest of the graph has caught up with it.
+
+    The recorder holds every edge the twin published, te_node took them all (``strict``; not
+    after a restart) and the recorded TE is as long as the offline reconstruction of the edges.
+    """
+    twin = [s for s in twin_statuses_live(bag) if s.message == 'finished']
+    if not twin:
+        return False
+    published = {n: int(twin[-1].value(f'{n}_edges')) for n in ('pinion', 'gear')}
+    run = load_run(bag)
+    if {n: sum(len(b) for b in run.edge_batches[n]) for n in published} != published:
+        return False
+    if strict and te_node_counts(bag) != published:
+        return False
+    offline = reconstruct(run.edges['pinion'], run.edges['gear'], run.config)
+    return run.te is not None and (len(run.te) == len(offline.te_rad) or not strict)
+
+
 def statuses_live(bag: Path) -> list[str]:
     """Messages of the twin's status so far (reads the bag while it is recorded)."""
     return [s.message for s in twin_statuses_live(bag)]
-
-
-def _diagnoses_live(bag: Path) -> list:
-    try:
-        return diagnoses(bag)
-    except Exception:  # bag still being written: nothing readable yet
-        return []
 
 
 def twin_statuses_live(bag: Path) -> list:
@@ -192,11 +198,10 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
             'topics': '[/rig/config,/encoders/pinion/edges,/encoders/gear/edges]'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-2000:]
-        wait_until_recorded(replay, {t: n for t, n in recorded_counts(pitted).items()
-                                     if t in ('/encoders/pinion/edges', '/encoders/gear/edges')})
-        deadline = time.monotonic() + 60  # a loaded machine may take a while to catch up
-        while time.monotonic() < deadline and len(_diagnoses_live(replay)) < len(expected):
-            time.sleep(0.5)
+        wanted = {t: n for t, n in recorded_counts(pitted).items()
+                  if t in ('/encoders/pinion/edges', '/encoders/gear/edges')}
+        wait_for(lambda: all(recorded_counts(replay).get(t, 0) >= n for t, n in wanted.items())
+                 and len(diagnoses(replay)) >= len(expected))
     finally:
         graph.stop()
     live = {m.topic: [] for m in read_messages(pitted)}

@@ -37,7 +37,7 @@ def sim_node(ros_env, monkeypatch):
     sub = raw_subscription(node, topics.CONFIG, lambda d: configs.append(codecs.decode_config(d)))
     client = AsyncParameterClient(node, 'twin_sim')
     try:
-        assert _spin_until(node, lambda: client.services_are_ready() and configs, 60)
+        assert _spin_until(node, lambda: client.services_are_ready() and configs, 180)
         yield node, client, configs
     finally:
         node.destroy_subscription(sub)

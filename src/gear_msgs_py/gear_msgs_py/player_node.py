@@ -12,10 +12,12 @@ Parameters:
     start_offset_s (float): skip this much of the recording, s (default 0).
     topics (str[]): topics to play (default: all of the bag's).
     wait_for_subscribers_s (float): before playing, wait up to this long until every played
-        non-latched topic has ``min_subscribers`` subscribers (default 0: do not wait).
+        topic has ``min_subscribers`` subscribers (default 0: do not wait).
     min_subscribers (int): see above (default 1).
     start_delay_s (float): extra wait before the first message, s (default 0), so that nodes
         downstream of the played topics (a recorder of their outputs) are connected too.
+    ack_timeout_s (float): at the end, wait up to this long until every subscriber has
+        acknowledged every message (reliable topics), then exit (default 10).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import threading
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from gear_msgs_py.bag import read_messages
@@ -59,6 +62,9 @@ class PlayerNode(Node):
         self.start_delay_s = declare(self, 'start_delay_s', 0.0,
                                      'extra wait after the subscribers are there, s', low=0.0,
                                      high=600.0, read_only=True)
+        self.ack_timeout_s = declare(self, 'ack_timeout_s', 10.0,
+                                     'at the end, wait this long for acknowledgements, s',
+                                     low=0.0, high=600.0, read_only=True)
         if not bag:
             raise ValueError('player: parameter bag is required (-p bag:=PATH)')
         self.wanted = {w.lstrip('/') for w in wanted if w}
@@ -84,10 +90,7 @@ class PlayerNode(Node):
 
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.wait_s
-        pending = [
-            (t, p) for t, p in self.publishers_by_topic.items()
-            if not next(m for m in self.messages if m.topic == t).qos.latched
-        ]
+        pending = list(self.publishers_by_topic.items())
         while pending and time.monotonic() < deadline:
             pending = [(t, p) for t, p in pending
                        if p.get_subscription_count() < self.min_subscribers]
@@ -114,6 +117,10 @@ class PlayerNode(Node):
                 self.published += 1
             if not self.loop:
                 break
+        for topic, publisher in self.publishers_by_topic.items():
+            # reliable publishers: let every matched subscriber acknowledge what was sent
+            if not publisher.wait_for_all_acked(Duration(seconds=self.ack_timeout_s)):
+                self.get_logger().warning(f'{topic}: not every subscriber acknowledged in time')
         self.get_logger().info(f'finished: {self.published} messages published')
         self.done.set()
         rclpy.try_shutdown()  # ends spin in main(), like ros2 bag play ending

@@ -70,7 +70,8 @@ class Participant:
             if time.monotonic() >= end:
                 return
 
-    def wait_for(self, check: Callable[[], object], timeout: float = 30.0) -> object:
+    def wait_for(self, check: Callable[[], object], timeout: float = 30.0, what: str = ''
+                 ) -> object:
         """Spin until ``check()`` is truthy; return its value (AssertionError on timeout)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -78,7 +79,9 @@ class Participant:
             if value:
                 return value
             self.executor.spin_once(timeout_sec=0.05)
-        raise AssertionError(f'timed out after {timeout} s waiting for {check}')
+        last = [f'{s.name}: {s.message}' for s in self.statuses[-5:]]
+        raise AssertionError(f'timed out after {timeout} s waiting for {what or check}; '
+                             f'last statuses {last}')
 
     def wait_subscribed(self, topic: topics.Topic, name: str, count: int = 1) -> None:
         """Wait until ``name`` has ``count`` subscribers (so volatile messages are not lost)."""

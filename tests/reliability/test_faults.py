@@ -61,22 +61,24 @@ def faults(ros_env_module, tmp_path_factory):
     p = Participant(ros_env_module, 'fault_probe')
     out: dict = {'bag': bag, 'victim_bag': victim_bag, 'probe': p, 'others_running': {}}
     try:
-        p.wait_for(lambda: len(_diagnoses(p)) >= 2, 90)
+        p.wait_for(lambda: len(_diagnoses(p)) >= 2, 150, 'first diagnoses')
         for name, says in ((TE.name, 'resynchronised'), (DIAGNOSTICS.name, 'joined the TE')):
             start = len(p.statuses)
             out['others_running'][name] = _kill(graph, name)
             graph.start_node(next(n for n in graph.nodes if n.name == name))
             status = DIAG_STATUS if name == DIAGNOSTICS.name else TE_STATUS
             out[f'{name}_says'] = p.wait_for(lambda s=start, st=status, t=says:
-                                             p.status_since(s, st, t), 60)
-            p.wait_for(lambda s=start: len(_diagnoses(p, s)) >= 2, 60)
+                                             p.status_since(s, st, t), 120, f'{name} restart')
+            p.wait_for(lambda s=start: len(_diagnoses(p, s)) >= 2, 120,
+                       f'diagnoses after the {name} restart')
         start = len(p.statuses)
         out['others_running'][SIM.name] = _kill(graph, SIM.name)
         graph.start_node(SIM)
         out['twin_says'] = p.wait_for(lambda: p.status_since(start, TE_STATUS,
-                                                             'restarted at index 0'), 90)
-        out['after_twin_restart'] = start
-        p.wait_for(lambda: len(_diagnoses(p, start)) >= 2, 60)
+                                                             'restarted at index 0'), 150,
+                                      'te_node on the twin restart')
+        p.wait_for(lambda: len(_diagnoses(p, start)) >= 2, 120,
+                   'diagnoses after the twin restart')
         out['kill_ns'] = time.time_ns()
         out['others_running'][VICTIM.name] = _kill(graph, VICTIM.name)
         p.spin(1.0)

@@ -178,12 +178,13 @@ class TwinSimNode(Node):
             raise SystemExit(0)
         if sim is None or self._done() or self._waiting_for_subscribers():
             return
-        if self.real_time:
-            if not self._ahead_of_wall_clock():
-                self.advance_and_publish(sim)
-            return
+        # Paced: catch up with the wall clock; not paced: step on. Either way several batches
+        # per tick when there is work, because a timer whose callback overruns its period only
+        # fires again at the next period boundary (a twin just behind real time would idle half
+        # of the time otherwise); FAST_TICK_S keeps the node responsive to services.
         tick_end = time.monotonic() + FAST_TICK_S
-        while self.sim is not None and time.monotonic() < tick_end and not self._done():
+        while (self.sim is not None and time.monotonic() < tick_end and not self._done()
+               and not (self.real_time and self._ahead_of_wall_clock())):
             self.advance_and_publish(self.sim)
 
     def _waiting_for_subscribers(self) -> bool:

@@ -28,7 +28,13 @@ import numpy as np
 
 from gear_twin_sim.mesh.lundberg import REFERENCE_LOAD_N_PER_M, cell_load
 from gear_twin_sim.mesh.pits import line_meets_pit_box, pit_depth, pit_edge_crossings
-from gear_twin_sim.mesh.separations import modification_separation
+from gear_twin_sim.mesh.separations import (
+    CROWNING,
+    HELIX_SLOPE,
+    ROOT_RELIEF,
+    TIP_RELIEF,
+    modification_separation,
+)
 
 # scalars
 (S_BASE_RADIUS_PINION, S_BASE_PITCH, S_PATH_START, S_PATH_END, S_PITCH_POINT, S_TAN_BETA_B,
@@ -57,6 +63,12 @@ def _table_value(table: np.ndarray, start: float, step: float, s: float) -> floa
         return table[table.shape[0] - 1]
     f = x - i
     return table[i] * (1.0 - f) + table[i + 1] * f
+
+
+@numba.njit(cache=True)
+def _flank_modified(packed: np.ndarray) -> bool:
+    return (packed[TIP_RELIEF] > 0.0 or packed[ROOT_RELIEF] > 0.0 or packed[CROWNING] != 0.0
+            or packed[HELIX_SLOPE] != 0.0)
 
 
 @numba.njit(cache=True)
@@ -97,9 +109,16 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
     table_step = scalars[S_TABLE_STEP]
     dz = face / per_line
     crossings = np.empty(max(slots - per_line, 1))
+    # A flank without relief, crowning or helix slope adds exactly 0.0 to e (its reliefs are
+    # skipped, the rest is a zero coefficient times a finite factor): skip its call per cell.
+    pinion_modified = _flank_modified(modifications[0])
+    gear_modified = _flank_modified(modifications[1])
     centre0 = scalars[S_BASE_RADIUS_PINION] * pinion_angle_rad + scalars[S_PITCH_POINT]
     first_pair = math.ceil((centre0 - s_end - 0.5 * face * tan_b) / pb - 1e-12)
     active_count = 0
+    last_s = math.nan
+    compliance = 0.0
+    radius = 0.0
     for c in range(n_lines * slots):
         cells_int[C_ACTIVE, c] = 0
         for f in range(N_FLOAT_FIELDS):
@@ -168,9 +187,12 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
                 s = centre + z * tan_b
                 roll_gear = loa - s
                 # Eq. 1 initial separation: both flanks' modifications, pitch errors and pits.
-                e = modification_separation(modifications[0], s, s_end, s_start, z, face)
-                e += modification_separation(modifications[1], roll_gear, loa - s_start,
-                                             loa - s_end, z, face)
+                e = 0.0
+                if pinion_modified:
+                    e += modification_separation(modifications[0], s, s_end, s_start, z, face)
+                if gear_modified:
+                    e += modification_separation(modifications[1], roll_gear, loa - s_start,
+                                                 loa - s_end, z, face)
                 e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
                 if pinion_pitted:
                     e += pit_depth(pit_ints, pit_floats, pit_vertices, n_pits, 0,
@@ -184,10 +206,14 @@ def cells_kernel(params, pinion_angle_rad: float, cells_float: np.ndarray,
                 cells_float[F_AXIAL, c] = z
                 cells_float[F_LENGTH, c] = (z1_ - z0) / cos_b
                 # Transverse compliance per unit face width -> per unit contact length.
-                cells_float[F_COMPLIANCE, c] = _table_value(table, table_start, table_step,
-                                                            s) * cos_b
+                if s != last_s:
+                    # functions of s only: a spur line's cells share them (same numbers)
+                    last_s = s
+                    compliance = _table_value(table, table_start, table_step, s) * cos_b
+                    radius = s * roll_gear / (loa * cos_b)
+                cells_float[F_COMPLIANCE, c] = compliance
                 cells_float[F_SEPARATION, c] = e
-                cells_float[F_RADIUS, c] = s * roll_gear / (loa * cos_b)
+                cells_float[F_RADIUS, c] = radius
                 if z1_ >= z_last:
                     break
                 z0 = z1_

@@ -145,6 +145,10 @@ class DiagnosticsNode(Node):
         except DiagnosticsError as exc:
             self.report(ERROR, f'window not analysed: {exc}')
             return
+        except Exception as exc:  # a core defect must not take the node down: say it, go on
+            self.report(ERROR, f'window not analysed (internal error): {type(exc).__name__}: '
+                               f'{exc}')
+            return
         self.analysed += 1
         self.last = analysis
         self.history.append(analysis.history_entry())  # NA4's history, as the CLI keeps it

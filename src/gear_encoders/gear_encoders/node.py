@@ -89,6 +89,7 @@ class TeNode(Node):
             raw_subscription(self, topics.GEAR_EDGES, self._edges_callback('gear')),
         ]
         self.create_timer(period, self.publish_summary)
+        self.create_timer(0.1, self._release_held_te)
 
     # --- message handling --------------------------------------------------------------------
 
@@ -175,22 +176,31 @@ class TeNode(Node):
                 self.counts[event.kind] = self.counts.get(event.kind, 0) + 1
             self.report(WARN, '; '.join(e.message for e in update.events[:5]))
 
-    def publish_te(self, te: TeBatch) -> None:
-        """Publish TE, holding it while fewer than min_subscribers listen (start-up only)."""
+    def publish_te(self, te: TeBatch | None) -> None:
+        """Publish TE, holding it while fewer than min_subscribers listen (start-up only).
+
+        ``None`` only re-checks the hold (a timer does, so TE held at the end of a short
+        stream is released once the subscribers are there or the wait is over).
+        """
         if self.min_subscribers and self.holding_since is not False:
             now = time.monotonic()
             self.holding_since = self.holding_since or now
             ready = self.te_pub.get_subscription_count() >= self.min_subscribers
             if not ready and now - self.holding_since < self.wait_s:
-                self.held_te.append(te)
+                if te is not None:
+                    self.held_te.append(te)
                 return
             if not ready:
                 self.report(WARN, f'publishing TE without {self.min_subscribers} subscribers')
             self.holding_since = False  # from now on, publish as it comes
-        for batch in [*self.held_te, te]:
+        for batch in [*self.held_te, *([] if te is None else [te])]:
             self.te_pub.publish(codecs.encode_te(batch))
             self.counts['te_samples'] += len(batch)
         self.held_te.clear()
+
+    def _release_held_te(self) -> None:
+        if self.held_te:
+            self.publish_te(None)
 
     def _check_speed(self, batch: EdgeBatch) -> None:
         """WARN when the pinion turns far from the configured speed (a stop, a reversal).

@@ -29,6 +29,7 @@ same healthy run just before it, as a measured healthy reference would be.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -162,12 +163,14 @@ class Scenario:
         return f'stage {self.load_stage} {self.pinion_speed_hz:g} Hz {pit}{imperf} seed {self.seed}'
 
 
+@functools.cache
 def code_version() -> str:
     """Hash of the code a cached scenario depends on (the cache's code version).
 
     Every source and data file of the packages that produce the cached bag and TE
     (gear_msgs_py, gear_twin_sim, gear_encoders) and this module. The analysis is not cached
-    (it reruns on every sweep), so the diagnostics' code is not part of the version.
+    (it reruns on every sweep), so the diagnostics' code is not part of the version. Computed
+    once per process: the code a process has imported does not change while it runs.
     """
     digest = hashlib.sha256()
     for package in SIMULATION_PACKAGES:

@@ -54,7 +54,7 @@ class NewmarkOperators:
     """Constant matrices of one time step size (see the module docstring)."""
 
     dt_s: float
-    a_state: np.ndarray  # Khat^-1 [M, C] (n x 2n), applied to [q_m, q_c] (see run_steps)
+    a_state: np.ndarray  # Khat^-1 [a0 M + a1 C, a2 M + a4 C, a3 M + a5 C] (n x 3n)
     y_force: np.ndarray  # Khat^-1 F0
     y_inertial: np.ndarray  # Khat^-1 (-M R): Fe2 per unit rigid-body acceleration
     z: np.ndarray        # Khat^-1 U
@@ -97,7 +97,10 @@ def newmark_operators(
     z = k_inv @ basis
     return NewmarkOperators(
         dt_s=dt_s,
-        a_state=np.ascontiguousarray(np.hstack([k_inv @ mass, k_inv @ damping])),
+        a_state=np.ascontiguousarray(np.hstack([
+            k_inv @ (a[0] * mass + a[1] * damping),
+            k_inv @ (a[2] * mass + a[4] * damping),
+            k_inv @ (a[3] * mass + a[5] * damping)])),
         y_force=k_inv @ force,
         y_inertial=-(k_inv @ (mass @ rigid_mode)),
         z=np.ascontiguousarray(z),
@@ -116,7 +119,7 @@ class SubStepTable:
     acceleration at that instant.
     """
 
-    a_state: np.ndarray       # (SUB_STEPS - 1, n, 2n)
+    a_state: np.ndarray       # (SUB_STEPS - 1, n, 3n)
     y_force: np.ndarray       # (SUB_STEPS - 1, n)
     y_inertial: np.ndarray    # (SUB_STEPS - 1, n)
     z: np.ndarray             # (SUB_STEPS - 1, n, 3)
@@ -162,7 +165,7 @@ def no_events(n_dofs: int) -> tuple:
     """Return the `events` argument of `run_steps` for a run without contact-line events."""
     cells = (np.zeros(1, np.int64), *(np.zeros((1, 1)) for _ in range(6)),
              np.zeros((1, 1), np.int64))
-    table = (np.zeros((1, n_dofs, 2 * n_dofs)), np.zeros((1, n_dofs)), np.zeros((1, n_dofs)),
+    table = (np.zeros((1, n_dofs, 3 * n_dofs)), np.zeros((1, n_dofs)), np.zeros((1, n_dofs)),
              np.zeros((1, n_dofs, 3)), np.zeros((1, 3, 3)), np.zeros((1, 6)), np.ones(1),
              np.zeros((n_dofs, 3)))
     return (np.zeros(0, np.int64), np.zeros(0, np.int64), cells, cells, table)
@@ -423,14 +426,6 @@ def _newmark_step(
     p_new = step_work[3:6]
     rhs_p = step_work[6:9]
     jac_p = step_work[9:18].reshape((3, 3))
-    # Newmark right-hand side M q_m + C q_c with q_m = a0 x + a2 v + a3 a and
-    # q_c = a1 x + a4 v + a5 a: one 36 x 72 product instead of 36 x 108 on (x, v, a)
-    a1 = coefficients[1]
-    a4 = coefficients[4]
-    a5 = coefficients[5]
-    for i in range(n):
-        state[i] = a0 * x[i] + a2 * v[i] + a3 * acc[i]
-        state[n + i] = a1 * x[i] + a4 * v[i] + a5 * acc[i]
     np.dot(a_state, state, y)
     for i in range(n):
         y[i] += y_force[i] + ra * y_inertial[i]
@@ -465,6 +460,9 @@ def _newmark_step(
         v[i] += h * 0.5 * (acc[i] + acc_new)
         acc[i] = acc_new
         x[i] = x_new
+        state[i] = x_new
+        state[n + i] = v[i]
+        state[2 * n + i] = acc_new
     return its
 
 
@@ -521,7 +519,10 @@ def run_steps(
     t_a_state, t_y_force, t_y_inertial, t_z, t_s, t_coefficients, t_h, minv_u = table
     n_events = event_step.shape[0]
     sub_steps = t_h.shape[0] + 1
-    state = np.empty(2 * n)  # scratch of _newmark_step
+    state = np.empty(3 * n)
+    state[:n] = x
+    state[n:2 * n] = v
+    state[2 * n:] = acc
     # contact-loop memory carried between steps (and calls) in p: g and the tangent G
     g = np.empty(3)
     for r in range(3):
@@ -570,6 +571,7 @@ def run_steps(
                 acc[i] -= (minv_u[i, 0] * (g_after[0] - g_before[0])
                            + minv_u[i, 1] * (g_after[1] - g_before[1])
                            + minv_u[i, 2] * (g_after[2] - g_before[2]))
+                state[2 * n + i] = acc[i]
             e += 1
         if done == 0:
             its = _newmark_step(

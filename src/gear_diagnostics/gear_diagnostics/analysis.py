@@ -132,14 +132,28 @@ class Analysis:
         }
 
 
+#: Native bins on each side of a mesh harmonic left out of the excess spectrum: the Blackman
+#: window's main lobe is 3 bins wide on each side, so a harmonic slightly stronger than in the
+#: baseline (load, speed) leaves excess in its own +-2 bins, which are no sideband. The nearest
+#: true fault line sits on the hunting-period grid, 3 or more bins away (3 hunting periods).
+HARMONIC_GUARD_BINS = 2
+
+
 def _excess_amplitude(spectrum: TeSpectrum, baseline: Analysis) -> np.ndarray:
-    """sqrt(max(A^2 - A0^2, 0)) at the record's native bins, A0 read at the same orders."""
+    """sqrt(max(A^2 - A0^2, 0)) at the record's native bins, A0 read at the same orders.
+
+    The +-HARMONIC_GUARD_BINS bins around every mesh harmonic are set to zero.
+    """
     own = spectrum.native_amplitude
     base_spec = baseline.spectrum
     orders = np.arange(own.size) / spectrum.record_revs
     base = np.interp(orders, np.arange(base_spec.native_amplitude.size) / base_spec.record_revs,
                      base_spec.native_amplitude)
-    return np.sqrt(np.maximum(own**2 - base**2, 0.0))
+    excess = np.sqrt(np.maximum(own**2 - base**2, 0.0))
+    mesh_bins = spectrum.record_revs * baseline.facts.pinion_teeth
+    nearest = np.rint(np.arange(own.size) / mesh_bins) * mesh_bins
+    excess[(np.abs(np.arange(own.size) - nearest) <= HARMONIC_GUARD_BINS) & (nearest > 0)] = 0.0
+    return excess
 
 
 def _minus_baseline(signals: SynchronousSignals, baseline: Analysis) -> SynchronousSignals:

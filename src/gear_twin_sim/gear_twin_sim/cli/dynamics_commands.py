@@ -8,7 +8,7 @@ import math
 import sys
 import time
 
-CHUNK_S = 0.02
+CHUNK_S = 0.01  # one edge batch per 10 ms of simulated time, as twin_sim_node publishes
 PROGRESS_MIN_S = 0.2
 
 

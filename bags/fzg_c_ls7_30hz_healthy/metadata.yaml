@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 3000000000
-    message_count: 451
+    message_count: 901
     path: fzg_c_ls7_30hz_healthy.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 451
+  message_count: 901
   relative_file_paths:
   - fzg_c_ls7_30hz_healthy.mcap
   ros_distro: rosbags
@@ -42,7 +42,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 150
+  - message_count: 300
     topic_metadata:
       name: /encoders/pinion/edges
       offered_qos_profiles:
@@ -65,7 +65,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/UInt32MultiArray
       type_description_hash: 
         RIHS01_6c2577c7ad3cbdcc2164a41c12f1d5ad314ea320f3fb1ee47e78019fe16bb5b0
-  - message_count: 150
+  - message_count: 300
     topic_metadata:
       name: /encoders/gear/edges
       offered_qos_profiles:
@@ -88,7 +88,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/UInt32MultiArray
       type_description_hash: 
         RIHS01_6c2577c7ad3cbdcc2164a41c12f1d5ad314ea320f3fb1ee47e78019fe16bb5b0
-  - message_count: 150
+  - message_count: 300
     topic_metadata:
       name: /twin/true_te
       offered_qos_profiles:

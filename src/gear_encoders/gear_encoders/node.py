@@ -274,10 +274,7 @@ class TeNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``ros2 run gear_encoders te_node``."""
-    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
-        print(__doc__)
-        return 0
-    return run_node(TeNode, args)
+    return run_node(TeNode, args, __doc__)
 
 
 if __name__ == '__main__':

@@ -128,10 +128,7 @@ class PlayerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``ros2 run gear_msgs_py player --ros-args -p bag:=BAG``."""
-    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
-        print(__doc__)
-        return 0
-    return run_node(PlayerNode, args)
+    return run_node(PlayerNode, args, __doc__)
 
 
 if __name__ == '__main__':

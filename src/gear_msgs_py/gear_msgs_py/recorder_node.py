@@ -104,12 +104,9 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``ros2 run gear_msgs_py recorder --ros-args -p output:=BAG``."""
-    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
-        print(__doc__)
-        return 0
     with terminate_as_exit():
         try:
-            return run_node(RecorderNode, args)
+            return run_node(RecorderNode, args, __doc__)
         except SystemExit as exc:
             return int(exc.code or 0)
 

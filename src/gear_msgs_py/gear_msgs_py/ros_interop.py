@@ -68,14 +68,21 @@ def raw_subscription(
     )
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def run_node(
+    factory: Callable[[], Node], args: list[str] | None = None, doc: str | None = None
+) -> int:
     """Init rclpy, spin the node made by ``factory`` until Ctrl-C/SIGTERM, shut down cleanly.
 
-    The node's ``close()`` method, if it has one, runs on every exit path (it is where recorders
-    close their bags). A ValueError or rclpy ParameterException while the node is built (a
-    parameter out of range or of the wrong type, a missing bag, an existing output) prints one
-    line ``<executable>: error: ...`` and returns 2, no traceback.
+    With ``doc`` given, ``-h``/``--help`` on the command line prints it instead (what the node
+    does and its parameters) without starting ROS. The node's ``close()`` method, if it has one,
+    runs on every exit path (it is where recorders close their bags). A ValueError or rclpy
+    ParameterException while the node is built (a parameter out of range or of the wrong type, a
+    missing bag, an existing output) prints one line ``<executable>: error: ...`` and returns 2,
+    no traceback.
     """
+    if doc is not None and args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
+        print(doc)
+        return 0
     rclpy.init(args=args)
     node = None
     try:

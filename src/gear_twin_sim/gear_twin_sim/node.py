@@ -263,10 +263,7 @@ class TwinSimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``ros2 run gear_twin_sim twin_sim_node``."""
-    if args is None and any(a in ('-h', '--help') for a in sys.argv[1:]):
-        print(__doc__)
-        return 0
-    return run_node(TwinSimNode, args)
+    return run_node(TwinSimNode, args, __doc__)
 
 
 if __name__ == '__main__':

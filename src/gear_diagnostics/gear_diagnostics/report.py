@@ -80,8 +80,8 @@ def _claims_table(result: dict[str, Any]) -> list[str]:
         ('sidebands_pitted', '15 sidebands between H4-H5 and H5-H6 at spacing f_r1 = 30 Hz',
          f'counts {pitted_counts} at every stage 4..10, spacing {span(pitted_spacing)} Hz'),
         ('sidebands_healthy', 'no sidebands for the healthy gear',
-         f'lines at f_r1 spacing: {healthy_counts}; all peaks vs baseline: {healthy_all} '
-         '(bins next to a harmonic, see below)'),
+         f'lines at f_r1 spacing: {healthy_counts}; all peaks vs baseline: {healthy_all}'
+         + (' (bins next to a harmonic, see below)' if max(healthy_all, default=0) else '')),
         ('sideband_asymmetry', 'asymmetric sideband distribution (lower vs upper)',
          f'lower/upper energy 4-5: {span(asym_45)}, 5-6: {span(asym_56)} '
          '(asymmetric = ratio outside 0.8..1.25 in 4-5 or 5-6, at every stage)'),
@@ -358,8 +358,8 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
         '',
         'Zoom on [4 Fm, 6 Fm], logarithmic: circles are the peaks found against the healthy '
         'baseline. Pitted: 15 lines at 30 Hz spacing in each interval, about 5e-3 of the '
-        'maximum. Healthy: one peak per interval on the bin next to H5 or H6 (see "What does '
-        'not agree").',
+        'maximum. Healthy: no peak (the excess over the baseline leaves out each mesh '
+        "harmonic's Blackman main lobe, +-2 native bins).",
         '',
         f'![ESD]({figs}/fig14_mean_esd.png)',
         '',
@@ -409,7 +409,8 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
         '84.19 % mode needs an effective inertia at the mesh about five times the gear bodies\', '
         'which its (unpublished) rig must have had. We keep the plausible rig and report the '
         'claim as not reproduced.',
-        f'- **Healthy records against a healthy baseline show up to {healthy_max} peaks per '
+        *([] if not healthy_max else [
+            f'- **Healthy records against a healthy baseline show up to {healthy_max} peaks per '
         f'interval** (and the verdict "fault" at 30 Hz, see the verdict column{speed_note}): '
         'the peaks sit on native bins within 2 bins of H5 '
         f'or H6 (orders {healthy_orders}), not on the f_r1 grid. The harmonic amplitudes '
@@ -420,7 +421,7 @@ def _document(result: dict[str, Any], figs: Path, roundtrip: dict[str, Any],
         'line at f_r1 spacing appears, so `sidebands_healthy` holds as the paper states it; the '
         'spurious verdict is a limitation of the diagnostics\' baseline mode (fix proposed to '
         'the diagnostics owner: exclude the +-2 native bins (Blackman main lobe) of each mesh '
-        'harmonic from the excess-spectrum sideband search).',
+        'harmonic from the excess-spectrum sideband search).']),
         '- **Mean ESD rises only a few per cent with the pit** (pitted / healthy '
         f"{min(c['esd_higher_with_pit']['figure']['ratio_pitted_over_healthy'].values()):.3f}"
         f" .. {max(c['esd_higher_with_pit']['figure']['ratio_pitted_over_healthy'].values()):.3f}"

@@ -41,7 +41,7 @@ def replayed(tmp_path_factory, ros_env_module):
         player = subprocess.run(
             node_command(PLAYER, None, parameters={
                 'bag': str(source), 'wait_for_subscribers_s': '30.0', 'min_subscribers': '2',
-                'start_delay_s': '1.5'}),
+                'min_latched_subscribers': '3', 'start_delay_s': '1.5'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-3000:]
         # until te_node has taken every edge and the recorder holds every TE sample and diagnosis

@@ -194,7 +194,8 @@ def test_replayed_bag_gives_the_live_diagnoses_and_the_same_bytes(pitted, tmp_pa
     try:
         player = subprocess.run(node_command(PLAYER, None, parameters={
             'bag': str(pitted), 'rate': '4.0', 'wait_for_subscribers_s': '30.0',
-            'min_subscribers': '2', 'start_delay_s': '1.5',
+            'min_subscribers': '2', 'min_latched_subscribers': '3',
+            'start_delay_s': '1.5',
             'topics': '[/rig/config,/encoders/pinion/edges,/encoders/gear/edges]'}),
             env=ros_env_module, capture_output=True, text=True, timeout=120)
         assert player.returncode == 0, player.stderr[-2000:]

@@ -35,7 +35,13 @@ from gear_msgs_py import codecs, topics
 from gear_msgs_py.errors import ContractError
 from gear_msgs_py.messages import DiagnosticStatusData, Spectrum, TeBatch
 from gear_msgs_py.rig_config import RigConfig
-from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
+from gear_msgs_py.ros_interop import (
+    declare,
+    publish_status,
+    raw_publisher,
+    raw_subscription,
+    run_node,
+)
 
 STATUS_NAME = 'gear_twin/gear_diagnosis'
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
@@ -186,10 +192,7 @@ class DiagnosticsNode(Node):
 
     def _publish(self, level: int, message: str, values: dict[str, str]) -> None:
         hardware = 'gear_pair_unknown' if self.config is None else self.config.hardware_id
-        status = DiagnosticStatusData(STATUS_NAME, level, message, hardware,
-                                      tuple(values.items()))
-        self.diag_pub.publish(codecs.encode_diagnostics([status],
-                                                        self.get_clock().now().nanoseconds))
+        publish_status(self, self.diag_pub, STATUS_NAME, level, message, hardware, values)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -36,7 +36,13 @@ from gear_msgs_py import codecs, topics
 from gear_msgs_py.errors import ContractError
 from gear_msgs_py.messages import DiagnosticStatusData, EdgeBatch, TeBatch
 from gear_msgs_py.rig_config import RigConfig
-from gear_msgs_py.ros_interop import declare, raw_publisher, raw_subscription, run_node
+from gear_msgs_py.ros_interop import (
+    declare,
+    publish_status,
+    raw_publisher,
+    raw_subscription,
+    run_node,
+)
 
 STATUS_NAME = 'gear_twin/te_node'
 RESYNC_NOTES = 5  # summary periods that keep saying the node resynchronised
@@ -266,10 +272,7 @@ class TeNode(Node):
         values = {k: str(v) for k, v in self.counts.items()}
         values['interpolation'] = self.interpolation
         hardware = 'gear_pair_unknown' if self.config is None else self.config.hardware_id
-        status = DiagnosticStatusData(STATUS_NAME, level, message, hardware,
-                                      tuple(values.items()))
-        now = self.get_clock().now().nanoseconds
-        self.diag_pub.publish(codecs.encode_diagnostics([status], now))
+        publish_status(self, self.diag_pub, STATUS_NAME, level, message, hardware, values)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,6 +14,9 @@ Parameters:
     wait_for_subscribers_s (float): before playing, wait up to this long until every played
         topic has ``min_subscribers`` subscribers (default 0: do not wait).
     min_subscribers (int): see above (default 1).
+    min_latched_subscribers (int): the same for latched topics (the config: every node of the
+        graph takes it), default 0 = min_subscribers. A latched message is only kept for late
+        joiners while the player lives, so wait for all of them.
     start_delay_s (float): extra wait before the first message, s (default 0), so that nodes
         downstream of the played topics (a recorder of their outputs) are connected too.
     ack_timeout_s (float): at the end, wait up to this long until every subscriber has
@@ -59,6 +62,10 @@ class PlayerNode(Node):
         self.min_subscribers = declare(self, 'min_subscribers', 1,
                                        'subscribers each topic needs before playing', low=1,
                                        high=100, read_only=True)
+        self.min_latched_subscribers = declare(
+            self, 'min_latched_subscribers', 0,
+            'subscribers each latched topic needs before playing (0: min_subscribers)', low=0,
+            high=100, read_only=True) or self.min_subscribers
         self.start_delay_s = declare(self, 'start_delay_s', 0.0,
                                      'extra wait after the subscribers are there, s', low=0.0,
                                      high=600.0, read_only=True)
@@ -90,10 +97,11 @@ class PlayerNode(Node):
 
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.wait_s
+        latched = {m.topic for m in self.messages if m.qos.latched}
         pending = list(self.publishers_by_topic.items())
         while pending and time.monotonic() < deadline:
-            pending = [(t, p) for t, p in pending
-                       if p.get_subscription_count() < self.min_subscribers]
+            pending = [(t, p) for t, p in pending if p.get_subscription_count() < (
+                self.min_latched_subscribers if t in latched else self.min_subscribers)]
             time.sleep(0.05)
         if pending:
             self.get_logger().warning(f'playing without subscribers on {[t for t, _ in pending]}')

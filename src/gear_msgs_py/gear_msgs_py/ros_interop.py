@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import importlib
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -136,3 +136,20 @@ def declare(
             descriptor.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                                   to_value=float(high))]
     return node.declare_parameter(name, default, descriptor).value
+
+
+def publish_status(
+    node: Node,
+    publisher: Any,
+    name: str,
+    level: int,
+    message: str,
+    hardware_id: str,
+    values: Mapping[str, str],
+) -> None:
+    """Publish one DiagnosticStatus, stamped with the node's clock, as a DiagnosticArray."""
+    from gear_msgs_py import codecs
+    from gear_msgs_py.messages import DiagnosticStatusData
+
+    status = DiagnosticStatusData(name, level, message, hardware_id, tuple(values.items()))
+    publisher.publish(codecs.encode_diagnostics([status], node.get_clock().now().nanoseconds))

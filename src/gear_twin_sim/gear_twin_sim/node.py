@@ -40,7 +40,7 @@ from rclpy.parameter import Parameter
 
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.messages import DiagnosticStatusData
-from gear_msgs_py.ros_interop import declare, raw_publisher, run_node
+from gear_msgs_py.ros_interop import declare, publish_status, raw_publisher, run_node
 from gear_twin_sim.dynamics.errors import ModelError, SolverError
 from gear_twin_sim.simulation import Simulation, SimulationConfig
 
@@ -255,10 +255,7 @@ class TwinSimNode(Node):
                       'time_step_s': str(self.sim.dt_s)}
         values.update({f'{k}_edges': str(v) for k, v in self.edges_published.items()})
         values['rebuilds'] = str(self.rebuilds)
-        status = DiagnosticStatusData(STATUS_NAME, level, message, self.hardware_id,
-                                      tuple(values.items()))
-        self.diag_pub.publish(codecs.encode_diagnostics([status],
-                                                        self.get_clock().now().nanoseconds))
+        publish_status(self, self.diag_pub, STATUS_NAME, level, message, self.hardware_id, values)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -81,11 +81,6 @@ def settled(bag: Path, strict: bool) -> bool:
     return run.te is not None and (len(run.te) == len(offline.te_rad) or not strict)
 
 
-def statuses_live(bag: Path) -> list[str]:
-    """Messages of the twin's status so far (reads the bag while it is recorded)."""
-    return [s.message for s in twin_statuses_live(bag)]
-
-
 def twin_statuses_live(bag: Path) -> list:
     try:
         return statuses(bag, 'gear_twin/twin_sim')

@@ -20,7 +20,7 @@ Array layouts (also in docs/topics.md):
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from functools import cache
 from typing import Any
 
@@ -329,7 +329,3 @@ def decode(kind: str, msg: Any) -> Any:
         raise CodecError(f'unknown message kind {kind!r}') from None
     return decoder(msg)
 
-
-def iter_kinds() -> Iterable[str]:
-    """Return the names of every message kind of the contract."""
-    return DECODERS.keys()

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.ros_interop import raw_subscription
-from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, TE, default_params_file
+from gear_twin_sim.graph import DIAGNOSTICS, LIVE_GRAPH, RECORDER, SIM, TE, default_params_file
 from gear_twin_sim.launcher import GraphRun
 
 WINDOW_S_AT_30HZ = 1.0  # 10 hunting periods of 16/24 at 30 Hz
@@ -60,7 +60,7 @@ def _listen(windows: int, timeout_s: float, graph: GraphRun) -> int:
     try:
         while seen['windows'] < windows and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.2)
-            ended = [n for n, c in graph.returncodes().items() if c is not None and n != 'twin_sim']
+            ended = [n for n, c in graph.returncodes().items() if c is not None and n != SIM.name]
             if ended:
                 print(f'{ended} ended early; see the logs', file=sys.stderr)
                 break
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     graph = GraphRun(
         [RECORDER, *LIVE_GRAPH], default_params_file(), parameters={
             RECORDER.name: {'output': str(bag)},
-            'twin_sim': {'pit': args.pit, 'duration_s': str(sim_s), 'min_subscribers': '2',
+            SIM.name: {'pit': args.pit, 'duration_s': str(sim_s), 'min_subscribers': '2',
                          'exit_when_done': 'true'},
             TE.name: {'min_subscribers': '2'},  # diagnostics and recorder
         DIAGNOSTICS.name: {'window_hunting_periods': '10'},

@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from gear_twin_sim.graph import LIVE_GRAPH, RECORDER, default_params_file
+from gear_twin_sim.graph import LIVE_GRAPH, RECORDER, SIM, TE, default_params_file
 from gear_twin_sim.launcher import GraphRun
 
 
@@ -30,8 +30,8 @@ def _graph(args: argparse.Namespace) -> int:
         nodes.insert(0, RECORDER)
         overrides.setdefault(RECORDER.name, {})['output'] = str(args.record)
         # te_node and the recorder both subscribe to the edges: wait for both
-        overrides.setdefault('twin_sim', {}).setdefault('min_subscribers', '2')
-        overrides.setdefault('te_node', {}).setdefault('min_subscribers', '2')
+        overrides.setdefault(SIM.name, {}).setdefault('min_subscribers', '2')
+        overrides.setdefault(TE.name, {}).setdefault('min_subscribers', '2')
     run = GraphRun(nodes, args.params or default_params_file(), args.namespace, overrides,
                    log_dir=args.log_dir)
     run.start()

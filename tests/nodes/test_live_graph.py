@@ -66,7 +66,9 @@ def settled(bag: Path, strict: bool) -> bool:
     """The twin has finished and the rest of the graph has caught up with it.
 
     The recorder holds every edge the twin published, te_node took them all (``strict``; not
-    after a restart) and the recorded TE is as long as the offline reconstruction of the edges.
+    after a restart) and the recorded TE is as long as the offline reconstruction of the edges
+    (after a restart: the restarted te_node's TE reaches the end of the stream, within the last
+    two 10 ms batches).
     """
     twin = [s for s in twin_statuses_live(bag) if s.message == 'finished']
     if not twin:
@@ -77,8 +79,12 @@ def settled(bag: Path, strict: bool) -> bool:
         return False
     if strict and te_node_counts(bag) != published:
         return False
+    if run.te is None:
+        return False
+    if not strict:
+        return int(run.te.edge_index[-1]) >= published['pinion'] - 2 * 750
     offline = reconstruct(run.edges['pinion'], run.edges['gear'], run.config)
-    return run.te is not None and (len(run.te) == len(offline.te_rad) or not strict)
+    return len(run.te) == len(offline.te_rad)
 
 
 def twin_statuses_live(bag: Path) -> list:

@@ -26,7 +26,8 @@ from gear_twin_sim.graph import DIAGNOSTICS, PLAYER, RECORDER, SIM, TE, GraphNod
 from gear_twin_sim.launcher import GraphRun
 
 WARN = 1
-SIM_S = 30.0  # paced to the wall clock; the test stops the graph long before
+SIM_S = 600.0  # paced to the wall clock; the test stops the graph long before (a fresh
+# clone compiles the numba kernels in every restarted process, so the sequence can take minutes)
 FLUSH_S = 0.2
 VICTIM = GraphNode('gear_msgs_py', 'recorder', 'recorder_killed')
 TWIN, TE_STATUS, DIAG_STATUS = 'gear_twin/twin_sim', 'gear_twin/te_node', 'gear_twin/gear_diagnosis'

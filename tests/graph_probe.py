@@ -18,6 +18,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from gear_msgs_py import codecs, topics
 from gear_msgs_py.messages import DiagnosticStatusData, TeBatch
+from gear_msgs_py.rig_config import RigConfig
 from gear_msgs_py.ros_interop import raw_publisher, raw_subscription
 
 
@@ -115,16 +116,49 @@ class Participant:
                 return status
         return None
 
-    def set_parameters(self, node_name: str, values: Mapping[str, object],
-                       timeout: float = 120.0) -> list[object]:
-        """Set parameters of the node ``node_name``; return the SetParametersResults."""
+    def collect_configs(self) -> list[RigConfig]:
+        """Subscribe to the latched rig config; return the list it fills (oldest first)."""
+        configs: list[RigConfig] = []
+        self._subs.append(raw_subscription(self.node, topics.CONFIG,
+                                           lambda d: configs.append(codecs.decode_config(d))))
+        return configs
+
+    def collect_edge_spans(self, topic: topics.Topic = topics.PINION_EDGES
+                           ) -> list[tuple[int, int]]:
+        """Subscribe to an edge stream; return the list of (first_index, next_index) it fills."""
+        spans: list[tuple[int, int]] = []
+
+        def on_edges(data: bytes) -> None:
+            batch = codecs.decode_edges(data)
+            spans.append((batch.first_index, batch.next_index))
+
+        self._subs.append(raw_subscription(self.node, topic, on_edges))
+        return spans
+
+    def parameter_client(self, node_name: str) -> AsyncParameterClient:
+        """The parameter client of the node ``node_name`` (made once)."""
         client = self._params.get(node_name)
         if client is None:
             client = self._params[node_name] = AsyncParameterClient(self.node, node_name)
+        return client
+
+    def set_parameters(self, node_name: str, values: Mapping[str, object],
+                       timeout: float = 120.0) -> list[object]:
+        """Set parameters of the node ``node_name``; return the SetParametersResults."""
+        client = self.parameter_client(node_name)
         self.wait_for(client.services_are_ready, timeout, f'parameter services of {node_name}')
         future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
         self.wait_for(future.done, timeout, f'set_parameters on {node_name}')
         return list(future.result().results)
+
+    def get_parameters(self, node_name: str, names: list[str], timeout: float = 60.0
+                       ) -> list[object]:
+        """The ParameterValues of ``names`` on the node ``node_name``."""
+        client = self.parameter_client(node_name)
+        self.wait_for(client.services_are_ready, timeout, f'parameter services of {node_name}')
+        future = client.get_parameters(names)
+        self.wait_for(future.done, timeout, f'get_parameters on {node_name}')
+        return list(future.result().values)
 
     def expect(self, name: str, text: str, level: int, act: Callable[[], None],
                timeout: float = 20.0) -> DiagnosticStatusData:

@@ -7,72 +7,34 @@ from __future__ import annotations
 
 import itertools
 import subprocess
-import time
 
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
+from graph_probe import Participant
 
-from gear_msgs_py import codecs, topics
-from gear_msgs_py.ros_interop import raw_subscription
+from gear_msgs_py import codecs
 from gear_twin_bringup.graph import SIM, node_command
 
 TWIN_STATUS = 'gear_twin/twin_sim'
 KEPT = 'not set, the running scenario is kept'
 
 
-class TwinProbe:
-    """A test participant: the twin's configs, pinion edge batches and statuses."""
+class TwinProbe(Participant):
+    """A test participant: the twin's configs, pinion edge spans and statuses, its parameters."""
 
     def __init__(self, env: dict[str, str]) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('sim_param_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.configs: list = []
-        self.edges: list[tuple[int, int]] = []  # (first_index, next_index) of pinion batches
-        self.statuses: list = []
-        self._subs = [
-            raw_subscription(self.node, topics.CONFIG,
-                             lambda d: self.configs.append(codecs.decode_config(d))),
-            raw_subscription(self.node, topics.PINION_EDGES, self._on_edges),
-            raw_subscription(self.node, topics.DIAGNOSTICS, self._on_diagnostics),
-        ]
-        self.client = AsyncParameterClient(self.node, SIM.name)
-
-    def _on_edges(self, data: bytes) -> None:
-        batch = codecs.decode_edges(data)
-        self.edges.append((batch.first_index, batch.next_index))
+        super().__init__(env, 'sim_param_probe')
+        self.configs = self.collect_configs()
+        self.edges = self.collect_edge_spans()  # (first_index, next_index) of pinion batches
+        self.client = self.parameter_client(SIM.name)
 
     def _on_diagnostics(self, data: bytes) -> None:
         self.statuses += [s for s in codecs.decode_diagnostics(data) if s.name == TWIN_STATUS]
 
-    def wait_for(self, check, timeout: float = 60.0, what: str = ''):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            value = check()
-            if value:
-                return value
-            self.executor.spin_once(timeout_sec=0.05)
-        raise AssertionError(f'timed out after {timeout} s waiting for {what or check}')
-
     def set(self, name: str, value) -> object:
-        future = self.client.set_parameters([Parameter(name, value=value)])
-        self.wait_for(future.done, 120, f'set_parameters {name}')
-        return future.result().results[0]
+        return self.set_parameters(SIM.name, {name: value})[0]
 
     def get(self, names: list[str]) -> list:
-        future = self.client.get_parameters(names)
-        self.wait_for(future.done, 60, 'get_parameters')
-        return [v for v in future.result().values]
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        return self.get_parameters(SIM.name, names)
 
 
 @pytest.fixture(scope='module')

@@ -4,54 +4,26 @@ another file at run time; a file it cannot be built with is refused with file, k
 from __future__ import annotations
 
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
+from graph_probe import Participant
 
-from gear_msgs_py import codecs, topics
-from gear_msgs_py.ros_interop import raw_subscription
 from gear_twin_bringup.graph import SIM, node_command
 
 DATA = Path(__file__).resolve().parents[2] / 'src' / 'gear_twin_sim' / 'gear_twin_sim' / 'data'
 
 
-class ConfigProbe:
-    """A test participant that keeps the twin's latched configs."""
+class ConfigProbe(Participant):
+    """A test participant that keeps the twin's latched configs and sets its parameters."""
 
     def __init__(self, env: dict[str, str]) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('scenario_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.configs: list = []
-        self._sub = raw_subscription(self.node, topics.CONFIG,
-                                     lambda d: self.configs.append(codecs.decode_config(d)))
-        self.client = AsyncParameterClient(self.node, SIM.name)
-
-    def wait_for(self, check, timeout: float, what: str):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            value = check()
-            if value:
-                return value
-            self.executor.spin_once(timeout_sec=0.05)
-        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+        super().__init__(env, 'scenario_probe')
+        self.configs = self.collect_configs()
+        self.client = self.parameter_client(SIM.name)
 
     def set(self, name: str, value) -> object:
-        future = self.client.set_parameters([Parameter(name, value=value)])
-        self.wait_for(future.done, 120, f'set_parameters {name}')
-        return future.result().results[0]
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        return self.set_parameters(SIM.name, {name: value})[0]
 
 
 @pytest.fixture

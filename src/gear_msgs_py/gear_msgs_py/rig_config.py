@@ -19,6 +19,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from gear_msgs_py.errors import ConfigError
 
 SCHEMA_NAME = 'gear_twin/rig_config'
@@ -180,19 +182,89 @@ class Timer:
         _integer('timer.counter_bits', self.counter_bits, minimum=8, maximum=64)
 
 
+def check_speed_profile(
+    value: Any, name: str = 'speed_profile',
+) -> tuple[tuple[float, float], ...]:
+    """Return a speed profile as ((t_s, pinion_speed_hz), ...) floats, or raise naming ``name``.
+
+    A profile is piecewise linear in time and held at its last value: at least two points,
+    the first at t = 0, times strictly increasing, every speed in PINION_SPEED_RANGE_HZ.
+    An empty sequence is the constant-speed run and is returned as ().
+
+    Raises:
+        ConfigError: not a list of [t, f] number pairs, or one of the rules above broken.
+    """
+    if isinstance(value, str | bytes) or not isinstance(value, list | tuple):
+        raise ConfigError(f'{name} must be a list of [t_s, pinion_speed_hz] pairs, got {value!r}')
+    if len(value) == 0:
+        return ()
+    if len(value) < 2:
+        raise ConfigError(
+            f'{name} needs at least 2 points [t_s, pinion_speed_hz], got {len(value)}')
+    points = []
+    for i, point in enumerate(value):
+        if isinstance(point, str | bytes) or not isinstance(point, list | tuple) \
+                or len(point) != 2:
+            raise ConfigError(f'{name}[{i}] must be a pair [t_s, pinion_speed_hz], got {point!r}')
+        t, f = point
+        for what, number in (('t_s', t), ('pinion_speed_hz', f)):
+            if isinstance(number, bool) or not isinstance(number, int | float):
+                raise ConfigError(f'{name}[{i}] {what} must be a number, got {number!r}')
+        t = _finite(f'{name}[{i}] t_s', t)
+        f = check_pinion_speed(f, f'{name}[{i}] pinion speed')
+        if i == 0 and t != 0.0:
+            raise ConfigError(f'{name} must start at t = 0 s, got {t:g} s')
+        if i > 0 and t <= points[-1][0]:
+            raise ConfigError(
+                f'{name} times must increase strictly: point {i} at {t:g} s after '
+                f'{points[-1][0]:g} s')
+        points.append((t, f))
+    return tuple(points)
+
+
+def profile_speed_hz(profile: Any, t_s: Any) -> np.ndarray:
+    """Pinion speed (Hz) of a speed profile at the times ``t_s`` (linear, held at the ends).
+
+    Args:
+        profile: ((t_s, pinion_speed_hz), ...), at least two points (check_speed_profile).
+        t_s: time(s) (s).
+
+    Returns:
+        The speeds, shaped as ``t_s``.
+    """
+    points = np.asarray(profile, dtype=float).reshape(-1, 2)
+    return np.interp(np.asarray(t_s, dtype=float), points[:, 0], points[:, 1])
+
+
+def nominal_speed_range_hz(op: OperatingPoint) -> tuple[float, float]:
+    """(lowest, highest) pinion speed (Hz) of an operating point: over its profile, if any."""
+    if not op.speed_profile:
+        return (float(op.pinion_speed_hz), float(op.pinion_speed_hz))
+    speeds = [f for _, f in op.speed_profile]
+    return (float(min(speeds)), float(max(speeds)))
+
+
 @dataclass(frozen=True)
 class OperatingPoint:
-    """Pinion (input) speed and torque; ``load_stage`` is the FZG stage or None."""
+    """Pinion (input) speed and torque; ``load_stage`` is the FZG stage or None.
+
+    ``speed_profile`` ((t_s, pinion_speed_hz), ...) is the run's speed against time (piecewise
+    linear, held at the last value; check_speed_profile); empty for a constant-speed run. With
+    one, ``pinion_speed_hz`` is its speed at t = 0.
+    """
 
     pinion_speed_hz: float
     load_stage: int | None
     pinion_torque_nm: float
+    speed_profile: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         check_pinion_speed(self.pinion_speed_hz, 'operating_point.pinion_speed_hz')
         _finite('operating_point.pinion_torque_nm', self.pinion_torque_nm, non_negative=True)
         if self.load_stage is not None:
             check_load_stage(self.load_stage, 'operating_point.load_stage')
+        object.__setattr__(self, 'speed_profile', check_speed_profile(
+            self.speed_profile, 'operating_point.speed_profile'))
 
 
 @dataclass(frozen=True)
@@ -288,6 +360,11 @@ class RigConfig:
         else:  # a config without it keeps the wire form of before
             del data['scenario']['resolved']
         data['model'] = dict(self.model)
+        if self.operating_point.speed_profile:
+            data['operating_point']['speed_profile'] = [
+                list(p) for p in self.operating_point.speed_profile]
+        else:  # a constant-speed config keeps the wire form of before
+            del data['operating_point']['speed_profile']
         return {'schema': SCHEMA_NAME, **data}
 
     def to_json(self) -> str:

@@ -3,12 +3,15 @@
     gear-diagnostics analyze BAG [--baseline BAG0] [--plot DIR] [--window-revs N [--hop-revs M]]
                              [--force] [--json]
     gear-diagnostics compare BAG_A BAG_B [--plot FILE.png] [--force] [--json]
+    gear-diagnostics orders BAG [--plot DIR] [--window-revs N] [--overlap F] [--force] [--json]
 
 A bag without a TE stream has its TE reconstructed from the edge streams (gear_encoders, Eq. 6).
 With ``--window-revs N`` the record is cut by ``windowed.WindowedAnalyzer`` into windows of N pinion
 revolutions (whole hunting periods), starting every M revolutions (``--hop-revs``, default N),
 exactly as the live diagnostics node does, each analysed with the run's history (NA4); the JSON
 then describes the last window and adds ``windows``, the list of every window's object.
+``orders`` gives the order tracks of the mesh harmonics and the resonances they share
+(``orders.order_analysis``), for run-ups and coast-downs.
 Errors print one line ``gear-diagnostics <cmd>: error: ...`` and exit 2.
 
 Every bag read is checked against its rig config first (``gear_encoders.consistency``: speed,
@@ -31,6 +34,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from gear_diagnostics.analysis import Analysis, analyze_te
 from gear_diagnostics.errors import DiagnosticsError
+from gear_diagnostics.orders import DEFAULT_OVERLAP, DEFAULT_WINDOW_REVS, order_analysis
 from gear_diagnostics.records import load_record
 from gear_diagnostics.rig import GearFacts
 from gear_diagnostics.windowed import WindowedAnalyzer
@@ -195,6 +199,33 @@ def cmd_compare(args: argparse.Namespace) -> dict[str, Any]:
     return {'a': a, 'b': b, 'difference': _difference(a, b), 'notes': notes}
 
 
+def cmd_orders(args: argparse.Namespace) -> dict[str, Any]:
+    """Run ``orders``; return the JSON object."""
+    record = load_record(args.bag, args.force)
+    notes = _say(args.command, record.notes)
+    te = record.te
+    analysis = order_analysis(te.te_rad, te.edge_index, te.time_s, record.config,
+                              window_revs=args.window_revs, overlap=args.overlap)
+    if args.plot:
+        from gear_diagnostics.order_plots import plot_orders
+
+        plot_orders(analysis, args.plot)
+    result = analysis.to_dict()
+    result['notes'] = notes + result['notes']
+    result['consistency'] = record.consistency.to_dict()
+    return result
+
+
+def _orders_summary(result: dict[str, Any]) -> str:
+    low, high = result['speed_range_hz']
+    lines = [f"{result['window_count']} windows of {result['window_revs']} pinion revolutions, "
+             f"pinion speed {low:.2f}-{high:.2f} Hz"]
+    lines += [f"resonance {r['frequency_hz']:.1f} Hz, damping ratio {r['damping_ratio']:.3f}, "
+              f"harmonics {r['harmonics']}" for r in result['resonances']]
+    lines += [f'note: {note}' for note in result['notes']]
+    return '\n'.join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of gear-diagnostics."""
     parser = _Parser(prog=PROG, description='Gear diagnostics from recorded transmission error.')
@@ -220,6 +251,18 @@ def build_parser() -> argparse.ArgumentParser:
                          help='compare even when a rig config contradicts its data')
     compare.add_argument('--json', action='store_true', help='print one JSON object')
     compare.set_defaults(func=cmd_compare)
+    orders = sub.add_parser('orders', help='order tracks and resonances of a run-up')
+    orders.add_argument('bag')
+    orders.add_argument('--plot', metavar='DIR', help='write PNG figures into DIR')
+    orders.add_argument('--window-revs', type=int, metavar='N', default=DEFAULT_WINDOW_REVS,
+                        help=f'pinion revolutions per window (default {DEFAULT_WINDOW_REVS})')
+    orders.add_argument('--overlap', type=float, metavar='F', default=DEFAULT_OVERLAP,
+                        help=f'fraction of a window shared with the next '
+                             f'(default {DEFAULT_OVERLAP})')
+    orders.add_argument('--force', action='store_true',
+                        help='analyse even when the rig config contradicts the data')
+    orders.add_argument('--json', action='store_true', help='print one JSON object')
+    orders.set_defaults(func=cmd_orders)
     for group in command_modules(COMMANDS_GROUP, PROG):
         group.register(sub)
     return parser
@@ -238,6 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.write(json.dumps(_finite(result)) + '\n')
     elif args.command == 'analyze':
         sys.stdout.write(_summary(result) + '\n')
+    elif args.command == 'orders':
+        sys.stdout.write(_orders_summary(result) + '\n')
     else:
         sys.stdout.write('A:\n' + _summary(result['a']) + '\nB:\n' + _summary(result['b']) + '\n')
     return 0

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gear_encoders.errors import EncoderDataError
+from gear_encoders.speed_profile import SpeedSchedule
 from gear_msgs_py.rig_config import PINION_SPEED_RANGE_HZ
 
 if TYPE_CHECKING:
@@ -178,6 +179,53 @@ def _ticks_of(stream: EdgeBatch | Sequence[EdgeBatch] | np.ndarray) -> tuple[np.
     return ticks, {int(b.counter_bits) for b in batches}
 
 
+#: Intervals per block of the local median that each interval's line count is judged by: a
+#: speed that changes along the record (a run-up) changes the interval, so one median of the
+#: whole record would count the slow end's intervals as several lines. 256 intervals are 10 ms
+#: of a 2500-line disk at 10 Hz, over which a 10 -> 50 Hz run-up in 5 s changes speed < 1 %.
+LOCAL_MEDIAN_INTERVALS = 256
+
+
+def _local_median(steps: np.ndarray, good: np.ndarray, fallback: float) -> np.ndarray:
+    """Median of the good intervals of each block of LOCAL_MEDIAN_INTERVALS, per interval."""
+    block = LOCAL_MEDIAN_INTERVALS
+    blocks = -(-steps.size // block)
+    padded = np.full(blocks * block, np.nan)
+    padded[:steps.size] = np.where(good, steps, np.nan)
+    padded = padded.reshape(blocks, block)
+    empty = ~np.any(np.isfinite(padded), axis=1)
+    padded[empty, 0] = fallback  # a block of dropouts only: the record's median
+    medians = np.nanmedian(padded, axis=1)
+    if blocks > 1 and steps.size - (blocks - 1) * block < block // 2:
+        medians[-1] = medians[-2]  # a short last block: a few intervals make no median
+    return np.repeat(medians, block)[:steps.size]
+
+
+def _intervals(ticks: np.ndarray, counter_bits: int
+               ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray] | None:
+    """Unwrapped intervals, their median, the lines each spans and which count towards a rate.
+
+    Each interval d counts round(d / m) lines, m the median of its block of
+    LOCAL_MEDIAN_INTERVALS (a speed that changes along the record changes m); intervals of more
+    than MAX_LINES_PER_INTERVAL lines or a step backwards are not usable.
+
+    Returns:
+        (steps, median, lines, usable), or None below MIN_INTERVALS forward intervals.
+    """
+    mask = (1 << int(counter_bits)) - 1
+    ticks = np.asarray(ticks, dtype=np.int64)
+    if ticks.size < MIN_INTERVALS + 1:
+        return None
+    steps = np.diff(ticks) & mask
+    good = (steps > 0) & (steps <= mask >> 1)
+    if np.count_nonzero(good) < MIN_INTERVALS:
+        return None
+    median = float(np.median(steps[good]))
+    lines = np.rint(steps / _local_median(steps, good, median))
+    usable = (steps <= mask >> 1) & (lines <= MAX_LINES_PER_INTERVAL)
+    return steps, median, lines, usable
+
+
 def edge_rate(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> EdgeRate | None:
     """Robust edge rate of one stream of latched counts.
 
@@ -189,17 +237,12 @@ def edge_rate(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> EdgeRate
     Returns:
         The rate, or None when fewer than MIN_INTERVALS intervals are usable.
     """
+    intervals = _intervals(ticks, counter_bits)
+    if intervals is None:
+        return None
+    steps, median, lines, usable = intervals
     mask = (1 << int(counter_bits)) - 1
     ticks = np.asarray(ticks, dtype=np.int64)
-    if ticks.size < MIN_INTERVALS + 1:
-        return None
-    steps = np.diff(ticks) & mask
-    forward = steps[(steps > 0) & (steps <= mask >> 1)]
-    if forward.size < MIN_INTERVALS:
-        return None
-    median = float(np.median(forward))
-    lines = np.rint(steps / median)
-    usable = (steps <= mask >> 1) & (lines <= MAX_LINES_PER_INTERVAL)
     time_ticks = float(steps[usable].sum())
     if np.count_nonzero(usable) < MIN_INTERVALS or time_ticks <= 0:
         return None
@@ -269,12 +312,107 @@ def _speed_mismatch(shaft: str, rate: EdgeRate, lines: int, expected_hz: float,
         f'{per_rev:.0f} edges per revolution, not {lines}; tolerance {100 * tolerance:g} %)')
 
 
+@dataclass(frozen=True)
+class SpeedWindows:
+    """A shaft's measured speed in successive windows of one revolution of lines.
+
+    Attributes:
+        revs_start: turned angle at each window's first edge, revolutions from the stream start.
+        revs_end: turned angle at its last edge.
+        speed_hz: measured mean speed of the window (usable intervals only), Hz.
+    """
+
+    revs_start: np.ndarray
+    revs_end: np.ndarray
+    speed_hz: np.ndarray
+
+
+def speed_windows(ticks: np.ndarray, counter_bits: int, timer_hz: float, lines: int,
+                  first_index: int = 0) -> SpeedWindows | None:
+    """The speed along a stream, one revolution of lines per window (one window if shorter).
+
+    The angle of each edge is its line count from the stream start (``first_index`` plus the
+    lines of the intervals before it, each counted as in ``edge_rate``), so a missing or
+    spurious edge does not shift the windows; a window keeps only its usable intervals' time.
+    A window with fewer than MIN_INTERVALS usable intervals is left out.
+
+    Returns:
+        The windows, or None when the stream has too few edges for a rate.
+    """
+    found = _intervals(ticks, counter_bits)
+    if found is None:
+        return None
+    steps, _, counted, usable = found
+    at = float(first_index) + np.concatenate(([0.0], np.cumsum(counted)))
+    window = np.floor((at[:-1] - at[0]) / max(int(lines), 1)).astype(np.int64)
+    window = np.unique(window, return_inverse=True)[1]
+    size = int(window.max()) + 1
+    used_lines = np.bincount(window, counted * usable, size)
+    used_ticks = np.bincount(window, steps * usable, size)
+    used = np.bincount(window, usable.astype(float), size)
+    starts = np.flatnonzero(np.diff(window, prepend=-1))
+    ends = np.append(starts[1:], window.size)
+    keep = (used >= MIN_INTERVALS) & (used_ticks > 0)
+    if not np.any(keep):
+        return None
+    return SpeedWindows(
+        revs_start=at[starts][keep] / lines,
+        revs_end=at[ends][keep] / lines,
+        speed_hz=used_lines[keep] * float(timer_hz) / used_ticks[keep] / lines,
+    )
+
+
+def _profile_mismatch(shaft: str, windows: SpeedWindows, schedule: SpeedSchedule,
+                      per_pinion: float, tolerance: float, what: str = '') -> Mismatch | None:
+    """The windows' speeds against the configured schedule (a constant or a speed_profile).
+
+    ``per_pinion`` is the shaft's speed per pinion speed (1 for the pinion, z1 / z2 for the
+    gear); the shaft's angle is converted to the pinion's to place it on the schedule.
+    ``what`` names the data in the message (default: '<shaft> edges').
+    """
+    what = what or f'{shaft} edges'
+    pinion_start, pinion_end = windows.revs_start / per_pinion, windows.revs_end / per_pinion
+    expected = schedule.mean_speed_hz(pinion_start, pinion_end) * per_pinion
+    relative = np.abs(windows.speed_hz / expected - 1.0)
+    worst = int(np.argmax(relative))
+    if relative[worst] <= tolerance:
+        return None
+    low, high = float(windows.speed_hz.min()), float(windows.speed_hz.max())
+    steady = high / low - 1.0 <= tolerance
+    measured, wanted = float(windows.speed_hz[worst]), float(expected[worst])
+    config = schedule.describe() + (f' of the pinion ({per_pinion:.4g} x on the gear)'
+                                    if shaft == 'gear' else '')
+    if schedule.is_constant and not steady:
+        text = (f'{what} change speed from {windows.speed_hz[0]:.4g} to '
+                f'{windows.speed_hz[-1]:.4g} Hz along the record ({low:.4g}..{high:.4g} Hz), '
+                f'but the rig config says {config} (no speed_profile)')
+    elif steady and not schedule.is_constant:
+        text = (f'{what} hold a steady {low:.4g}..{high:.4g} Hz, but the rig config says '
+                f'{config}')
+    else:
+        t_s = float(schedule.time_of_revs(0.5 * (pinion_start[worst] + pinion_end[worst])))
+        text = (f'{what} turn at {measured:.4g} Hz at revolution '
+                f'{windows.revs_start[worst]:.1f} (t = {t_s:.3g} s of the profile), but the '
+                f'rig config says {wanted:.4g} Hz there ({config})')
+    return Mismatch(f'{shaft}_speed', measured, wanted, 'Hz', tolerance,
+                    f'{text}; tolerance {100 * tolerance:g} %')
+
+
+def _first_index(stream: EdgeBatch | Sequence[EdgeBatch] | np.ndarray) -> int:
+    """Stream index of the first edge (0 for bare counts)."""
+    if isinstance(stream, np.ndarray):
+        return 0
+    batches = [stream] if hasattr(stream, 'edge_ticks') else list(stream)
+    return int(batches[0].first_index) if batches else 0
+
+
 def check_edges(
     config: RigConfig,
     pinion: EdgeBatch | Sequence[EdgeBatch] | np.ndarray,
     gear: EdgeBatch | Sequence[EdgeBatch] | np.ndarray,
     speed_tolerance: float = SPEED_TOLERANCE,
     ratio_tolerance: float = RATIO_TOLERANCE,
+    first_index: Mapping[str, int] | None = None,
 ) -> Consistency:
     """Compare both edge streams with the configuration (see the module docstring).
 
@@ -288,32 +426,57 @@ def check_edges(
     Returns:
         The mismatches (empty when consistent) and the measured speeds and ratio. A stream with
         too few edges (fewer than MIN_INTERVALS usable intervals) is not checked.
+
+    The speed of each shaft is judged in windows of one revolution along the stream against
+    the configured schedule (``speed_profile.SpeedSchedule``: the constant speed, or the
+    speed_profile at the angle the window was measured at, the stream's edge 0 being t = 0); a
+    steady record with a constant config is reported with its whole-record edge rate.
+    ``first_index`` gives each stream's index of its first edge where the streams are bare
+    counts or cut from a longer stream (default: the first batch's ``first_index``, or 0).
     """
     pair = config.gear_pair
     z1, z2 = int(pair.pinion_teeth), int(pair.gear_teeth)
     n1 = int(_encoder(config, 'pinion').pulses_per_rev)
     n2 = int(_encoder(config, 'gear').pulses_per_rev)
+    schedule = SpeedSchedule.of(config.operating_point)
     f1 = float(config.operating_point.pinion_speed_hz)
+    slowest = schedule.range_hz[0]
     bits, timer_hz = int(config.timer.counter_bits), float(config.timer.frequency_hz)
-    expected_hz = {'pinion': f1, 'gear': f1 * z1 / z2}
+    per_pinion = {'pinion': 1.0, 'gear': z1 / z2}
     lines = {'pinion': n1, 'gear': n2}
     mismatches: list[Mismatch] = []
     measured: dict[str, float] = {}
     rates: dict[str, EdgeRate | None] = {}
+    fastest = 0.0
     for shaft, stream in (('pinion', pinion), ('gear', gear)):
         ticks, widths = _ticks_of(stream)
-        rate = edge_rate(ticks, min(widths | {bits}), timer_hz)
+        counter = min(widths | {bits})
+        rate = edge_rate(ticks, counter, timer_hz)
         rates[shaft] = rate
         mismatches += _counter_checks(config, shaft, widths, rate,
-                                      expected_hz[shaft] * lines[shaft])
+                                      slowest * per_pinion[shaft] * lines[shaft])
         if rate is None:
             continue
         measured[f'{shaft}_speed_hz'] = rate.edges_per_s / lines[shaft]
         measured[f'{shaft}_edges_per_s'] = rate.edges_per_s
-        if f1 > 0:
-            found = _speed_mismatch(shaft, rate, lines[shaft], expected_hz[shaft],
-                                    speed_tolerance)
-            mismatches += [found] if found else []
+        start = (first_index or {}).get(shaft, _first_index(stream))
+        windows = speed_windows(ticks, counter, timer_hz, lines[shaft], start)
+        if windows is not None:
+            measured[f'{shaft}_speed_min_hz'] = float(windows.speed_hz.min())
+            measured[f'{shaft}_speed_max_hz'] = float(windows.speed_hz.max())
+            if shaft == 'pinion':
+                fastest = float(windows.speed_hz.max())
+        if f1 <= 0:
+            continue
+        found = _speed_mismatch(shaft, rate, lines[shaft], f1 * per_pinion[shaft],
+                                speed_tolerance) if schedule.is_constant else None
+        if windows is not None and (found is None or schedule.is_constant):
+            varying = _profile_mismatch(shaft, windows, schedule, per_pinion[shaft],
+                                        speed_tolerance)
+            steady = windows.speed_hz.max() / windows.speed_hz.min() - 1.0 <= speed_tolerance
+            if varying is not None and (found is None or not steady):
+                found = varying  # a run-up against a constant config says so
+        mismatches += [found] if found else []
     p, g = rates['pinion'], rates['gear']
     if p is not None and g is not None:
         ratio, expected = g.edges_per_s / p.edges_per_s, z1 * n2 / (z2 * n1)
@@ -325,7 +488,8 @@ def check_edges(
                 f'z1 N2 / (z2 N1) = {z1}*{n2}/({z2}*{n1}) = {expected:.5g} (wrong line count '
                 f'or tooth counts? tolerance {100 * ratio_tolerance:g} %)'))
     if p is not None:
-        mismatches += check_speed_limit(measured['pinion_speed_hz']).mismatches
+        top = max(measured['pinion_speed_hz'], fastest)
+        mismatches += check_speed_limit(top).mismatches
     return Consistency(tuple(mismatches), measured)
 
 
@@ -365,9 +529,13 @@ class LiveChecks:
         other_name = 'gear' if batch.encoder == 'pinion' else 'pinion'
         other, _ = _ticks_of(list(self._recent[other_name]))
         bits, timer_hz = int(self.config.timer.counter_bits), float(self.config.timer.frequency_hz)
-        own, other = _common_span(own, other, bits)
+        recent = self._recent[other_name]
+        own, other, skips = _common_span(own, other, bits)
         streams = {batch.encoder: own, other_name: other}
-        report = check_edges(self.config, streams['pinion'], streams['gear'])
+        starts = {batch.encoder: batch.first_index + skips[0],
+                  other_name: (recent[0].first_index if recent else 0) + skips[1]}
+        report = check_edges(self.config, streams['pinion'], streams['gear'],
+                             first_index=starts)
         widths = check_edges(self.config, [batch] if batch.encoder == 'pinion' else [],
                              [batch] if batch.encoder == 'gear' else [])
         mismatches = [m for m in widths.mismatches if m.check == 'counter_bits']
@@ -394,16 +562,23 @@ def _accelerating(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> bool
 
 
 def _common_span(a: np.ndarray, b: np.ndarray, counter_bits: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """The counts of ``a`` and of ``b`` inside the span of counts both cover (wrap-aware)."""
+                 ) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """The counts of ``a`` and of ``b`` inside the span of counts both cover (wrap-aware).
+
+    Returns:
+        Both cut streams and how many leading counts each lost (their index offset).
+    """
     if a.size < 2 or b.size < 2:
-        return a, b[:0]
+        return a, b[:0], (0, 0)
     mask = (1 << int(counter_bits)) - 1
     rel_a = (a - int(a[0])) & mask
     rel_b = (b - int(a[0])) & mask
     rel_b = np.where(rel_b > mask >> 1, rel_b - (mask + 1), rel_b)
     low, high = max(0, int(rel_b.min())), min(int(rel_a.max()), int(rel_b.max()))
-    return a[(rel_a >= low) & (rel_a <= high)], b[(rel_b >= low) & (rel_b <= high)]
+    keep_a, keep_b = (rel_a >= low) & (rel_a <= high), (rel_b >= low) & (rel_b <= high)
+    skips = (int(np.argmax(keep_a)) if keep_a.any() else 0,
+             int(np.argmax(keep_b)) if keep_b.any() else 0)
+    return a[keep_a], b[keep_b], skips
 
 
 def check_speed_limit(pinion_speed_hz: float) -> Consistency:
@@ -554,14 +729,58 @@ def check_te_stream(config: RigConfig, edge_index: np.ndarray, time_s: np.ndarra
     lines = int(_encoder(config, 'pinion').pulses_per_rev)
     speed = float(index[-1] - index[0]) / float(t[-1] - t[0]) / lines
     nominal = float(config.operating_point.pinion_speed_hz)
+    schedule = SpeedSchedule.of(config.operating_point)
     mismatches = [m for m in report.mismatches if m.check != 'mesh_order']
     mesh = [m for m in report.mismatches if m.check == 'mesh_order']  # named after the speed
-    if nominal > 0 and _relative(speed, nominal) > speed_tolerance:
+    windows = te_speed_windows(index, t, lines)
+    measured = {**report.measured, 'pinion_speed_hz': speed}
+    fastest = speed
+    if windows is not None:
+        fastest = max(speed, float(windows.speed_hz.max()))
+        measured['pinion_speed_min_hz'] = float(windows.speed_hz.min())
+        measured['pinion_speed_max_hz'] = float(windows.speed_hz.max())
+        steady = windows.speed_hz.max() / windows.speed_hz.min() - 1.0 <= speed_tolerance
+        if not (schedule.is_constant and steady):
+            found = _profile_mismatch('pinion', windows, schedule, 1.0, speed_tolerance,
+                                      'the TE samples (one per pinion edge)')
+            if found is not None:
+                mismatches += [found, *check_speed_limit(fastest).mismatches, *mesh]
+                return Consistency(tuple(mismatches), measured)
+    if schedule.is_constant and nominal > 0 and _relative(speed, nominal) > speed_tolerance:
         mismatches.append(Mismatch(
             'pinion_speed', speed, nominal, 'Hz', speed_tolerance,
             f'the TE samples (one per pinion edge) come at {speed * lines:.6g} /s: {speed:.4g} Hz '
             f'with the config\'s {lines} lines, but the rig config says {nominal:.4g} Hz (that is '
             f'{speed * lines / nominal:.0f} edges per revolution, not {lines}; tolerance '
             f'{100 * speed_tolerance:g} %)'))
-    mismatches += check_speed_limit(speed).mismatches
-    return Consistency(tuple(mismatches + mesh), {**report.measured, 'pinion_speed_hz': speed})
+    mismatches += check_speed_limit(fastest).mismatches
+    return Consistency(tuple(mismatches + mesh), measured)
+
+
+def te_speed_windows(edge_index: np.ndarray, time_s: np.ndarray, lines: int
+                     ) -> SpeedWindows | None:
+    """The pinion speed along a TE stream, one revolution of samples (lines) per window.
+
+    Each window's speed is its edge-index span over its time span, / N1; windows of fewer than
+    MIN_INTERVALS + 1 samples or no time span are left out.
+
+    Returns:
+        The windows, or None when none is left.
+    """
+    index = np.asarray(edge_index, dtype=np.int64)
+    t = np.asarray(time_s, dtype=float)
+    if index.size < MIN_INTERVALS + 1:
+        return None
+    window = (index - index[0]) // max(int(lines), 1)
+    starts = np.flatnonzero(np.diff(window, prepend=window[0] - 1))
+    ends = np.append(starts[1:], index.size) - 1
+    span_t = t[ends] - t[starts]
+    keep = (ends - starts >= MIN_INTERVALS) & (span_t > 0)
+    if not np.any(keep):
+        return None
+    starts, ends = starts[keep], ends[keep]
+    return SpeedWindows(
+        revs_start=index[starts] / lines,
+        revs_end=index[ends] / lines,
+        speed_hz=(index[ends] - index[starts]) / span_t[keep] / lines,
+    )

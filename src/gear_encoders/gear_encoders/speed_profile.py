@@ -1,0 +1,109 @@
+"""The configured pinion speed along a run, as a function of the angle the pinion has turned.
+
+A rig config gives the pinion speed either as a constant (``operating_point.pinion_speed_hz``)
+or as a profile, piecewise linear in time from t = 0 and held at its last value
+(``operating_point.speed_profile``, a run-up or a coast-down). The edge streams carry angle
+(a line index counted from the stream's start) and timer counts, not the time of the profile,
+so the consistency checks compare speeds at the angle where they were measured: the pinion has
+turned
+
+    r(t) = R_k + f_k (t - t_k) + a_k (t - t_k)^2 / 2,   a_k = (f_{k+1} - f_k) / (t_{k+1} - t_k)
+
+revolutions at time t of segment k, R_k the revolutions up to t_k (exact integral of the
+piecewise-linear speed). ``time_of_revs`` inverts it in closed form, so the mean speed the
+profile predicts over the edges i0..i1 of a pinion disk of N lines is
+
+    (i1 - i0) / N / (T(i1 / N) - T(i0 / N)).
+
+That needs no counter wrap to be resolved and holds for a stream joined mid-way (its line
+index still counts from the stream start, ``EdgeBatch.first_index``). Pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from gear_msgs_py.rig_config import OperatingPoint
+
+
+@dataclass(frozen=True)
+class SpeedSchedule:
+    """The configured pinion speed against time and turned angle.
+
+    Attributes:
+        times_s: profile times, s, from 0 (one point for a constant speed).
+        speeds_hz: pinion speed at each time, Hz (held after the last).
+    """
+
+    times_s: np.ndarray
+    speeds_hz: np.ndarray
+
+    @classmethod
+    def of(cls, point: OperatingPoint) -> SpeedSchedule:
+        """The schedule of an operating point: its ``speed_profile``, or its constant speed."""
+        profile = tuple(getattr(point, 'speed_profile', ()) or ())
+        if not profile:
+            return cls(np.zeros(1), np.array([float(point.pinion_speed_hz)]))
+        table = np.asarray(profile, dtype=float)
+        return cls(table[:, 0].copy(), table[:, 1].copy())
+
+    @property
+    def is_constant(self) -> bool:
+        """True when the configured speed never changes."""
+        return bool(np.all(self.speeds_hz == self.speeds_hz[0]))
+
+    @property
+    def range_hz(self) -> tuple[float, float]:
+        """Lowest and highest configured pinion speed, Hz."""
+        return float(self.speeds_hz.min()), float(self.speeds_hz.max())
+
+    def describe(self) -> str:
+        """'a constant 30 Hz' or 'a speed_profile of 10 -> 50 Hz over 5 s'."""
+        if self.is_constant:
+            return f'a constant {self.speeds_hz[0]:.4g} Hz'
+        path = ' -> '.join(f'{f:.4g}' for f in self.speeds_hz)
+        return f'a speed_profile of {path} Hz over {self.times_s[-1]:.4g} s'
+
+    def speed_hz(self, time_s: np.ndarray | float) -> np.ndarray:
+        """Configured pinion speed at the given profile times, Hz (held beyond both ends)."""
+        return np.interp(np.asarray(time_s, dtype=float), self.times_s, self.speeds_hz)
+
+    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Revolutions R_k at each profile time, and the speed and acceleration after it."""
+        dt = np.diff(self.times_s)
+        revs = np.concatenate(([0.0], np.cumsum(0.5 * (self.speeds_hz[1:]
+                                                        + self.speeds_hz[:-1]) * dt)))
+        accel = np.append(np.diff(self.speeds_hz) / dt, 0.0) if dt.size else np.zeros(1)
+        return revs, self.speeds_hz, accel
+
+    def time_of_revs(self, revs: np.ndarray | float) -> np.ndarray:
+        """Profile time at which the pinion has turned ``revs`` revolutions since t = 0, s.
+
+        Within segment k, dr = f_k tau + a_k tau^2 / 2 gives
+        tau = 2 dr / (f_k + sqrt(f_k^2 + 2 a_k dr)), a form that holds for a_k = 0 too and
+        stays accurate when a_k is small (no cancellation). Speeds are > 0 (the rig's range),
+        so r(t) is increasing and the inverse unique. Negative revolutions (before the
+        stream's first edge) are extrapolated at the first speed.
+        """
+        r = np.asarray(revs, dtype=float)
+        start, speed, accel = self._segments()
+        k = np.clip(np.searchsorted(start, r, side='right') - 1, 0, start.size - 1)
+        dr = r - start[k]
+        f, a = speed[k], accel[k]
+        root = np.sqrt(np.maximum(f * f + 2.0 * a * dr, 0.0))
+        return self.times_s[k] + 2.0 * dr / (f + root)
+
+    def mean_speed_hz(self, revs_start: np.ndarray, revs_end: np.ndarray) -> np.ndarray:
+        """Mean configured pinion speed between two turned angles (revolutions), Hz."""
+        r0 = np.asarray(revs_start, dtype=float)
+        r1 = np.asarray(revs_end, dtype=float)
+        if self.is_constant:
+            return np.full(np.broadcast(r0, r1).shape, float(self.speeds_hz[0]))
+        span = self.time_of_revs(r1) - self.time_of_revs(r0)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            mean = (r1 - r0) / span
+        return np.where(span > 0, mean, self.speed_hz(self.time_of_revs(r0)))

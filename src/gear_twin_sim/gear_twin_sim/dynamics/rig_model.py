@@ -28,6 +28,8 @@ from gear_twin_sim.dynamics.errors import ModelError
 
 DEFAULT_RIG_NAME = 'fzg_rig.toml'
 N_NODES = 6
+#: Accepted ``[mesh] stiffness_scale`` (a factor on the mesh cells' stiffness, default 1).
+MESH_SCALE_RANGE = (0.2, 5.0)
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,7 @@ class RigModel:
     modal_damping: float
     time_step_s: float
     source: Mapping[str, Any]
+    mesh_stiffness_scale: float = 1.0
 
     def assembly(self) -> Assembly:
         """Return the assembled M and K_c."""
@@ -93,11 +96,27 @@ def _node(table: Mapping[str, Any], key: str, origin: str) -> int:
     return int(value)
 
 
+def packaged_rig_name(path: str | Path) -> str | None:
+    """The packaged file a bare name stands for (``fzg_rig_a`` -> ``fzg_rig_a.toml``), or None.
+
+    A name without a directory separator and without the ``.toml`` suffix is a packaged rig
+    name; anything else is a path.
+    """
+    text = str(path)
+    if not text or '/' in text or '\\' in text or text.endswith('.toml'):
+        return None
+    return f'{text}.toml'
+
+
 def _read(path: str | Path | None) -> tuple[dict[str, Any], str]:
     try:
-        if path is None:
-            text = resources.files('gear_twin_sim.data').joinpath(DEFAULT_RIG_NAME).read_text()
-            return tomllib.loads(text), DEFAULT_RIG_NAME
+        packaged = DEFAULT_RIG_NAME if path is None else packaged_rig_name(path)
+        if packaged is not None:
+            data = resources.files('gear_twin_sim.data').joinpath(packaged)
+            if not data.is_file():
+                raise ModelError(f'no packaged rig named {path!r} (data/{packaged} does not '
+                                 f'exist); give a packaged name or a path to a rig TOML file')
+            return tomllib.loads(data.read_text()), packaged
         return tomllib.loads(Path(path).read_text()), str(path)
     except OSError as exc:
         raise ModelError(f'cannot read rig file {path}: {exc.strerror}') from None
@@ -109,7 +128,8 @@ def load_rig_model(path: str | Path | None = None) -> RigModel:
     """Load and validate a rig structure file (None = the packaged FZG rig).
 
     Args:
-        path: TOML file, or None for data/fzg_rig.toml.
+        path: TOML file, a packaged rig name (``fzg_rig_paper_emulation``: data/<name>.toml),
+            or None for data/fzg_rig.toml.
 
     Returns:
         The rig model.
@@ -180,6 +200,10 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
     if not 0.0 < dt < 1e-3:
         raise ModelError(f'{origin}: time_step_s must be in (0, 1e-3) s, got {dt}')
     shafts_t = _table(doc, 'shaft_nodes', origin)
+    mesh_scale = _num(mesh_t, 'stiffness_scale', origin) if 'stiffness_scale' in mesh_t else 1.0
+    if not MESH_SCALE_RANGE[0] <= mesh_scale <= MESH_SCALE_RANGE[1]:
+        raise ModelError(f'{origin}: [mesh] stiffness_scale must be in {MESH_SCALE_RANGE[0]:g}..'
+                         f'{MESH_SCALE_RANGE[1]:g}, got {mesh_scale}')
     return RigModel(
         name=str(doc.get('name', origin)), beams=tuple(beams), disks=tuple(disks),
         bearings=tuple(bearings), springs=tuple(springs),
@@ -191,5 +215,5 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
         gear_encoder_node=_node(enc_t, 'gear_node', origin),
         pinion_shaft_nodes=tuple(int(n) for n in shafts_t.get('pinion', (1, 2, 3))),
         gear_shaft_nodes=tuple(int(n) for n in shafts_t.get('gear', (4, 5, 6))),
-        modal_damping=zeta, time_step_s=dt, source=dict(doc),
+        modal_damping=zeta, time_step_s=dt, source=dict(doc), mesh_stiffness_scale=mesh_scale,
     )

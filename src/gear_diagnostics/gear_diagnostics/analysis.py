@@ -42,6 +42,7 @@ from gear_diagnostics.spectrum import (
 )
 from gear_diagnostics.tsa import SynchronousSignals, decompose, gear_signals, pinion_signals
 from gear_diagnostics.windowing import whole_hunting_record
+from gear_encoders.speed_profile import SpeedSchedule
 
 if TYPE_CHECKING:
     from gear_msgs_py.messages import TeBatch
@@ -184,12 +185,24 @@ def _minus_baseline(signals: SynchronousSignals, baseline: Analysis) -> Synchron
     return decompose(signals.average - base, signals.teeth, signals.wheel, signals.revolutions)
 
 
-#: A baseline is used only at the record's operating point: measured pinion speed within 1 %
+#: A baseline is used only at the record's operating point: the same speed schedule (constant,
+#: or the same speed_profile: a run-up's window is compared with the same stretch of a healthy
+#: run-up), measured mean pinion speed within 1 %
 #: (mesh orders and the resonance's place among them move with speed), the same FZG load stage
 #: or a pinion torque within 5 % (the harmonic amplitudes and mean ESD scale with the load,
 #: Fig. 14), the same tooth counts, line counts and base radius.
 BASELINE_SPEED_TOLERANCE = 0.01
 BASELINE_TORQUE_TOLERANCE = 0.05
+
+
+def _profile(point: OperatingPoint) -> tuple[tuple[float, float], ...]:
+    """The operating point's speed_profile (() at constant speed)."""
+    return tuple(tuple(float(v) for v in p) for p in point.speed_profile)
+
+
+def _schedule_text(point: OperatingPoint) -> str:
+    """'a constant 30 Hz' or 'a speed_profile of 10 -> 50 Hz over 5 s'."""
+    return SpeedSchedule.of(point).describe()
 
 
 def baseline_mismatch(
@@ -221,10 +234,13 @@ def baseline_mismatch(
                 f'{mine.gear_teeth}, lines {mine.pinion_pulses_per_rev}/'
                 f'{mine.gear_pulses_per_rev})')
     base_speed = baseline.pinion_rotation_hz
+    other = baseline.operating_point
+    if point is not None and other is not None and _profile(point) != _profile(other):
+        return (f'the baseline ran at {_schedule_text(other)}, this record at '
+                f'{_schedule_text(point)}')
     if abs(speed_hz / base_speed - 1.0) > BASELINE_SPEED_TOLERANCE:
         return (f'the baseline ran at {base_speed:.4g} Hz, this record at {speed_hz:.4g} Hz '
                 f'(more than {100 * BASELINE_SPEED_TOLERANCE:g} % apart)')
-    other = baseline.operating_point
     if point is None or other is None:
         return None
     same_stage = point.load_stage is not None and point.load_stage == other.load_stage

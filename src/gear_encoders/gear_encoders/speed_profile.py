@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gear_msgs_py.rig_config import profile_speed_hz
+
 if TYPE_CHECKING:
     from gear_msgs_py.rig_config import OperatingPoint
 
@@ -45,7 +47,7 @@ class SpeedSchedule:
     @classmethod
     def of(cls, point: OperatingPoint) -> SpeedSchedule:
         """The schedule of an operating point: its ``speed_profile``, or its constant speed."""
-        profile = tuple(getattr(point, 'speed_profile', ()) or ())
+        profile = point.speed_profile
         if not profile:
             return cls(np.zeros(1), np.array([float(point.pinion_speed_hz)]))
         table = np.asarray(profile, dtype=float)
@@ -70,7 +72,7 @@ class SpeedSchedule:
 
     def speed_hz(self, time_s: np.ndarray | float) -> np.ndarray:
         """Configured pinion speed at the given profile times, Hz (held beyond both ends)."""
-        return np.interp(np.asarray(time_s, dtype=float), self.times_s, self.speeds_hz)
+        return profile_speed_hz(np.column_stack((self.times_s, self.speeds_hz)), time_s)
 
     def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Revolutions R_k at each profile time, and the speed and acceleration after it."""

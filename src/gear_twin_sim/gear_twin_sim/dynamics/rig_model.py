@@ -53,10 +53,12 @@ class RigModel:
     time_step_s: float
     source: Mapping[str, Any]
     mesh_stiffness_scale: float = 1.0
+    n_nodes: int = N_NODES
 
     def assembly(self) -> Assembly:
         """Return the assembled M and K_c."""
-        return Assembly([*self.beams, *self.disks, *self.bearings, *self.springs], N_NODES)
+        return Assembly([*self.beams, *self.disks, *self.bearings, *self.springs],
+                        self.n_nodes)
 
     def rigid(self, factor: float = 1e4) -> RigModel:
         """Return this rig with shafts and bearings ``factor`` times stiffer (consistency check).
@@ -89,10 +91,10 @@ def _num(table: Mapping[str, Any], key: str, origin: str) -> float:
     return float(value)
 
 
-def _node(table: Mapping[str, Any], key: str, origin: str) -> int:
+def _node(table: Mapping[str, Any], key: str, origin: str, n_nodes: int = N_NODES) -> int:
     value = table.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= N_NODES:
-        raise ModelError(f'{origin}: {key} must be a node number 1..{N_NODES}, got {value!r}')
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= n_nodes:
+        raise ModelError(f'{origin}: {key} must be a node number 1..{n_nodes}, got {value!r}')
     return int(value)
 
 
@@ -152,12 +154,18 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
                         _num(mat_t, 'density_kg_m3', origin))
     nodes_t = _table(doc, 'nodes', origin)
     z = nodes_t.get('z_m')
-    if not isinstance(z, list) or len(z) != N_NODES:
-        raise ModelError(f'{origin}: [nodes] z_m must list the axial position of the 6 nodes')
+    if not isinstance(z, list) or len(z) < 2:
+        raise ModelError(f'{origin}: [nodes] z_m must list the axial position of every node '
+                         f'(at least 2)')
+    n_nodes = len(z)
+
+    def pick(table: Mapping[str, Any], key: str, where: str) -> int:
+        return _node(table, key, where, n_nodes)
+
     beams = []
     for i, b in enumerate(doc.get('shafts', [])):
         where = f'{origin} shafts[{i}]'
-        ni, nj = _node(b, 'node_i', where), _node(b, 'node_j', where)
+        ni, nj = pick(b, 'node_i', where), pick(b, 'node_j', where)
         length = abs(float(z[nj - 1]) - float(z[ni - 1]))
         beams.append(TimoshenkoBeam(str(b.get('name', f'shaft{i}')), ni, nj, length,
                                     _num(b, 'outer_diameter_m', where),
@@ -166,7 +174,7 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
     for i, d in enumerate(doc.get('disks', [])):
         where = f'{origin} disks[{i}]'
         name = str(d.get('name', f'disk{i}'))
-        node = _node(d, 'node', where)
+        node = pick(d, 'node', where)
         if 'outer_diameter_m' in d:
             disks.append(RigidDisk.cylinder(name, node, _num(d, 'outer_diameter_m', where),
                                             float(d.get('inner_diameter_m', 0.0)),
@@ -176,7 +184,7 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
                                    _num(d, 'polar_inertia_kg_m2', where),
                                    _num(d, 'diametral_inertia_kg_m2', where)))
     bearings = [
-        Bearing(str(b.get('name', f'bearing{i}')), _node(b, 'node', f'{origin} bearings[{i}]'),
+        Bearing(str(b.get('name', f'bearing{i}')), pick(b, 'node', f'{origin} bearings[{i}]'),
                 _num(b, 'radial_n_per_m', origin), _num(b, 'axial_n_per_m', origin),
                 float(b.get('tilt_nm_per_rad', 0.0)))
         for i, b in enumerate(doc.get('bearings', []))
@@ -186,9 +194,9 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
         where = f'{origin} torsional_springs[{i}]'
         node_b = s.get('node_b')
         springs.append(TorsionalSpring(
-            str(s.get('name', f'spring{i}')), _node(s, 'node_a', where),
+            str(s.get('name', f'spring{i}')), pick(s, 'node_a', where),
             _num(s, 'stiffness_nm_per_rad', where),
-            None if node_b is None else _node(s, 'node_b', where), float(s.get('ratio', 1.0))))
+            None if node_b is None else pick(s, 'node_b', where), float(s.get('ratio', 1.0))))
     mesh_t = _table(doc, 'mesh', origin)
     load_t = _table(doc, 'torque', origin)
     enc_t = _table(doc, 'encoders', origin)
@@ -207,13 +215,14 @@ def rig_model_from_dict(doc: Mapping[str, Any], origin: str = 'rig') -> RigModel
     return RigModel(
         name=str(doc.get('name', origin)), beams=tuple(beams), disks=tuple(disks),
         bearings=tuple(bearings), springs=tuple(springs),
-        pinion_node=_node(mesh_t, 'pinion_node', origin),
-        gear_node=_node(mesh_t, 'gear_node', origin),
-        drive_node=_node(load_t, 'drive_node', origin),
-        load_node=_node(load_t, 'load_node', origin),
-        pinion_encoder_node=_node(enc_t, 'pinion_node', origin),
-        gear_encoder_node=_node(enc_t, 'gear_node', origin),
+        pinion_node=pick(mesh_t, 'pinion_node', origin),
+        gear_node=pick(mesh_t, 'gear_node', origin),
+        drive_node=pick(load_t, 'drive_node', origin),
+        load_node=pick(load_t, 'load_node', origin),
+        pinion_encoder_node=pick(enc_t, 'pinion_node', origin),
+        gear_encoder_node=pick(enc_t, 'gear_node', origin),
         pinion_shaft_nodes=tuple(int(n) for n in shafts_t.get('pinion', (1, 2, 3))),
         gear_shaft_nodes=tuple(int(n) for n in shafts_t.get('gear', (4, 5, 6))),
         modal_damping=zeta, time_step_s=dt, source=dict(doc), mesh_stiffness_scale=mesh_scale,
+        n_nodes=n_nodes,
     )

@@ -222,6 +222,31 @@ def check_speed_profile(
     return tuple(points)
 
 
+def parse_speed_profile(text: str, name: str = 'speed_profile') -> tuple[tuple[float, float], ...]:
+    """Read the text form of a speed profile, ``T:F,T:F,...`` (s:Hz pairs; '' = none).
+
+    Example: ``0:10,6:50`` is 10 Hz at t = 0 rising linearly to 50 Hz at 6 s, then held.
+
+    Raises:
+        ConfigError: not that form, or a profile check_speed_profile refuses (names ``name``).
+    """
+    if not isinstance(text, str):
+        raise ConfigError(f'{name} must be text T:F,T:F,..., got {text!r}')
+    if not text.strip():
+        return ()
+    points = []
+    for item in text.split(','):
+        parts = item.split(':')
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            points.append((float(parts[0]), float(parts[1])))
+        except ValueError:
+            raise ConfigError(f'{name} must be T:F pairs (s:Hz) separated by commas, e.g. '
+                              f'0:10,6:50; got {item.strip()!r}') from None
+    return check_speed_profile(points, name)
+
+
 def profile_speed_hz(profile: Any, t_s: Any) -> np.ndarray:
     """Pinion speed (Hz) of a speed profile at the times ``t_s`` (linear, held at the ends).
 

@@ -31,6 +31,10 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     pinion_torque_nm (float, 0..5000, default 0): > 0 overrides the load stage's torque.
     speed_hz (float, 0.5..100, default 30): pinion speed (range: PINION_SPEED_RANGE_HZ of
         gear_msgs_py.rig_config, shared with the simulate CLI and the rig config).
+    speed_profile (str, default ''): pinion speed against time for a run-up or coast-down,
+        ``T:F,T:F,...`` (s:Hz pairs, first at t = 0, times increasing, linear between them,
+        held after the last; speeds in the speed_hz range), e.g. ``0:10,6:50``; '' = none
+        (constant speed_hz). Given, it replaces the scenario's speed and speed_hz.
     pit (str, default 'paper'): 'none', 'paper' or a pit TOML file.
     encoder_imperfections (str, default ''): JSON object of EncoderImperfections fields.
     seed (int, 0..2**31-1, default 0): scenario seed.
@@ -57,8 +61,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from gear_msgs_py import codecs, topics
+from gear_msgs_py.errors import ConfigError
 from gear_msgs_py.messages import DiagnosticStatusData
-from gear_msgs_py.rig_config import LOAD_STAGE_RANGE, PINION_SPEED_RANGE_HZ
+from gear_msgs_py.rig_config import LOAD_STAGE_RANGE, PINION_SPEED_RANGE_HZ, parse_speed_profile
 from gear_msgs_py.ros_interop import (
     RecentEvents,
     SubscriberGate,
@@ -74,6 +79,7 @@ from gear_twin_sim.numba_cache import prepare_kernels
 from gear_twin_sim.scenario import (
     MAX_SEED,
     MAX_TORQUE_NM,
+    ScenarioError,
     default_scenario,
     load_scenario,
     with_overrides,
@@ -98,7 +104,7 @@ ACK_TIMEOUT_S = 10.0
 #: (which are the default scenario's values).
 OVERRIDE_DEFAULTS: dict[str, object] = {
     'gear_file': '', 'rig_file': '', 'load_stage': 7, 'pinion_torque_nm': 0.0, 'speed_hz': 30.0,
-    'pit': 'paper', 'encoder_imperfections': '', 'seed': 0}
+    'pit': 'paper', 'encoder_imperfections': '', 'seed': 0, 'speed_profile': ''}
 OVERRIDE_PARAMETERS = tuple(OVERRIDE_DEFAULTS)
 SCENARIO_PARAMETERS = ('scenario_file', *OVERRIDE_PARAMETERS)
 
@@ -145,6 +151,13 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
         changes['load_stage'] = int(values['load_stage'])
     if 'speed_hz' in given:
         changes['pinion_speed_hz'] = float(values['speed_hz'])
+    if 'speed_profile' in given:
+        try:
+            profile = parse_speed_profile(str(values['speed_profile']), 'speed_profile')
+        except ConfigError as exc:
+            raise ScenarioError(str(exc)) from None
+        if profile or 'speed_hz' not in given:
+            changes['speed_profile'] = profile
     if 'seed' in given:
         changes['seed'] = int(values['seed'])
     for name, key in (('gear_file', 'gear_pair_file'), ('rig_file', 'rig_file')):
@@ -171,6 +184,8 @@ class TwinSimNode(Node):
                 'pinion torque override, N m (0: stage)', low=0.0, high=MAX_TORQUE_NM)
         declare(self, 'speed_hz', d['speed_hz'], 'pinion speed, Hz',
                 low=PINION_SPEED_RANGE_HZ[0], high=PINION_SPEED_RANGE_HZ[1])
+        declare(self, 'speed_profile', d['speed_profile'],
+                "pinion speed against time, T:F,T:F,... s:Hz ('': constant speed_hz)")
         declare(self, 'pit', d['pit'], "pit scenario: none, paper or a TOML file")
         declare(self, 'encoder_imperfections', d['encoder_imperfections'],
                 'JSON of EncoderImperfections fields')

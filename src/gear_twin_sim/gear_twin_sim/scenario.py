@@ -30,6 +30,7 @@ from gear_msgs_py.rig_config import (
     Timer,
     check_load_stage,
     check_pinion_speed,
+    check_speed_profile,
     load_stage_torque_nm,
 )
 from gear_twin_sim.errors import GearTwinSimInputError
@@ -59,14 +60,25 @@ class ScenarioError(GearTwinSimInputError):
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """Pinion speed (Hz), FZG load stage or explicit pinion torque (N m), scenario seed."""
+    """Pinion speed (Hz), FZG load stage or explicit pinion torque (N m), scenario seed.
+
+    ``speed_profile`` ((t_s, pinion_speed_hz), ...): the pinion speed against time, piecewise
+    linear and held at the last value (a run-up or coast-down); empty: constant speed. With a
+    profile, ``pinion_speed_hz`` is set to the profile's speed at t = 0.
+    """
 
     pinion_speed_hz: float = 30.0
     load_stage: int | None = 7
     pinion_torque_nm: float | None = None
     seed: int = 0
+    speed_profile: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        profile = _check('operating_point', 'speed_profile',
+                         lambda: check_speed_profile(self.speed_profile, 'speed_profile'))
+        object.__setattr__(self, 'speed_profile', profile)
+        if profile:
+            object.__setattr__(self, 'pinion_speed_hz', profile[0][1])
         _check('operating_point', 'pinion_speed_hz',
                lambda: check_pinion_speed(self.pinion_speed_hz, 'pinion_speed_hz'))
         if self.load_stage is not None and self.pinion_torque_nm is not None:
@@ -87,6 +99,13 @@ class OperatingPoint:
         if self.load_stage is not None:
             return load_stage_torque_nm(self.load_stage)
         return float(self.pinion_torque_nm)
+
+    @property
+    def max_speed_hz(self) -> float:
+        """The highest pinion speed of the run (Hz): the profile's, or the constant speed."""
+        if self.speed_profile:
+            return max(f for _, f in self.speed_profile)
+        return float(self.pinion_speed_hz)
 
 
 @dataclass(frozen=True)
@@ -155,12 +174,13 @@ def _check_timer(timer: Timer, point: OperatingPoint, encoders: Encoders) -> Non
     MIN_COUNTS_PER_EDGE counts between two such edges, or edges collapse onto one count.
     """
     lines = max(encoders.pinion.pulses_per_rev, encoders.gear.pulses_per_rev)
-    edge_rate = float(point.pinion_speed_hz) * lines
+    speed = point.max_speed_hz  # a speed profile's highest speed
+    edge_rate = speed * lines
     needed = MIN_COUNTS_PER_EDGE * edge_rate
     if timer.frequency_hz < needed:
         raise _error('timer', 'frequency_hz',
                      f'{timer.frequency_hz:g} Hz gives {timer.frequency_hz / edge_rate:.3g} '
-                     f'counts between two edges at {point.pinion_speed_hz:g} Hz x {lines} '
+                     f'counts between two edges at {speed:g} Hz x {lines} '
                      f'lines = {edge_rate:g} edges/s; needs >= {MIN_COUNTS_PER_EDGE} counts, '
                      f'i.e. >= {needed:g} Hz')
 
@@ -419,11 +439,13 @@ def _from_dict(document: Mapping[str, Any], base_dir: Path | None) -> Scenario:
     if unknown:
         raise _error('', unknown[0], f'unknown section or key (known: {", ".join(SECTIONS)})')
     op = _table(document, 'operating_point',
-                ('pinion_speed_hz', 'load_stage', 'pinion_torque_nm', 'seed'))
+                ('pinion_speed_hz', 'load_stage', 'pinion_torque_nm', 'seed',
+                 'speed_profile'))
     torque = op.get('pinion_torque_nm')
     stage = op.get('load_stage', None if torque is not None else 7)
     point = OperatingPoint(pinion_speed_hz=op.get('pinion_speed_hz', 30.0), load_stage=stage,
-                           pinion_torque_nm=torque, seed=op.get('seed', 0))
+                           pinion_torque_nm=torque, seed=op.get('seed', 0),
+                           speed_profile=op.get('speed_profile', ()))
     gear = _table(document, 'gear_pair', ('file',)).get('file', DEFAULT_GEAR_PAIR)
     rig = _table(document, 'rig', ('file',)).get('file', DEFAULT_RIG)
     encoders_table = _table(document, 'encoders', WHEELS)
@@ -536,11 +558,14 @@ def with_overrides(scenario: Scenario, *, load_stage: int | None = None,
                    pinion_torque_nm: float | None = None, pinion_speed_hz: float | None = None,
                    seed: int | None = None, pit: str | None = None, rig_file: str | None = None,
                    gear_pair_file: str | None = None,
-                   encoder_imperfections: Mapping[str, float] | None = None) -> Scenario:
+                   encoder_imperfections: Mapping[str, float] | None = None,
+                   speed_profile: Sequence[Sequence[float]] | None = None) -> Scenario:
     """``scenario`` with the given values instead of its own (None: keep the scenario's).
 
     A load stage replaces the scenario's torque and a torque its load stage; ``pit``
-    replaces all of its faults; ``encoder_imperfections`` those of both encoders.
+    replaces all of its faults; ``encoder_imperfections`` those of both encoders; a pinion
+    speed replaces the scenario's speed profile (a constant-speed run) and a speed profile
+    the scenario's speed.
 
     Raises:
         ValueError: a value out of range, a file that is neither packaged nor there.
@@ -551,7 +576,9 @@ def with_overrides(scenario: Scenario, *, load_stage: int | None = None,
     if pinion_torque_nm is not None:
         op.update(pinion_torque_nm=pinion_torque_nm, load_stage=None)
     if pinion_speed_hz is not None:
-        op['pinion_speed_hz'] = pinion_speed_hz
+        op.update(pinion_speed_hz=pinion_speed_hz, speed_profile=())
+    if speed_profile is not None:
+        op['speed_profile'] = tuple(tuple(p) for p in speed_profile)
     if seed is not None:
         op['seed'] = seed
     try:
@@ -656,6 +683,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     else:
         point['pinion_torque_nm'] = float(op.pinion_torque_nm)
     point['seed'] = int(op.seed)
+    if op.speed_profile:
+        point['speed_profile'] = [[float(t), float(f)] for t, f in op.speed_profile]
     encoders = {}
     for wheel in WHEELS:
         spec = scenario.encoders.of(wheel)

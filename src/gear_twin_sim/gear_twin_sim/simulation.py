@@ -7,11 +7,26 @@ integrates on, returning both encoders' edges (the encoder model, `encoder_model
 fed with the encoder nodes' total angle and speed at every step) and a decimated ground-truth
 TE. The state, the encoder models and the step counter persist between calls, so any chunking
 of a run gives exactly the steps, edges and TE of one long call.
+
+At a varying speed (``operating_point.speed_profile``) the rigid-body motion theta_r(t) is the
+exact integral of the piecewise linear profile (rigid_motion.RigidMotion): it places the mesh
+cells, the contact-line events (by inverting theta_r(t)), the encoders' total angles and
+speeds, and the ground truth; its acceleration drives F_e2 = -M R theta_r'' (Eq. 3), taken as
+the exact average over each step (a profile breakpoint inside a step injects no spurious
+impulse). The motor's speed control supplies the rigid-body inertial torque (R^T M R
+theta_r'' at the drive node, a feed-forward): the structure is loaded by F_e2 less that
+torque, so the shafts carry the torque that accelerates the inertia beyond them and the soft
+speed-control spring takes no mean twist. The loop pre-twist is set once for the (constant)
+load torque. With a gyroscopic matrix G1 the Newmark operators depend on Omega1: they are
+built per GYRO_BIN_HZ bin of pinion speed and cached (docs/dynamic_model.md).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -30,6 +45,7 @@ from gear_msgs_py.rig_config import (
 from gear_msgs_py.rig_config import Scenario as RunDescription
 from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
+from gear_twin_sim.dynamics.elements import THETA, node_dofs
 from gear_twin_sim.dynamics.errors import ModelError
 from gear_twin_sim.dynamics.mesh_coupling import CellHistory, contact_events
 from gear_twin_sim.dynamics.results import StepResults
@@ -42,6 +58,7 @@ from gear_twin_sim.encoder_imperfections import EncoderImperfections
 from gear_twin_sim.encoder_model import EncoderModel
 from gear_twin_sim.mesh.model import MeshModel
 from gear_twin_sim.numba_cache import prepare_kernels
+from gear_twin_sim.rigid_motion import RigidMotion
 from gear_twin_sim.scenario import (
     WHEELS,
     Encoders,
@@ -60,6 +77,11 @@ CHUNK_STEPS = 4096
 #: ``duration_s`` range and ``gear-twin-sim simulate --duration``. Up to it the simulated
 #: time in integer nanoseconds and the edge indices stay far inside int64.
 MAX_DURATION_S = 1.0e7
+#: With a gyroscopic matrix, the Newmark operators at a varying speed are those of the pinion
+#: speed rounded to this bin (Hz): the gyroscopic term shifts a mode by a few per cent over the
+#: whole speed range, so half a bin (0.125 Hz) moves a frequency by a negligible 1e-4 or less
+#: of that shift's share (docs/dynamic_model.md).
+GYRO_BIN_HZ = 0.25
 
 
 @dataclass(frozen=True)
@@ -89,6 +111,7 @@ class SimulationConfig:
             mesh-mode ringing after a contact-count step can turn a shaft briefly backwards,
             which a single-channel encoder model cannot represent).
         scenario: the run (None: the fields above).
+        speed_profile: ((t_s, pinion_speed_hz), ...) without a scenario (empty: constant).
     """
 
     load_stage: int | None = 7
@@ -106,6 +129,7 @@ class SimulationConfig:
     timer: Timer = field(default_factory=Timer)
     encoders: bool = True
     scenario: Scenario | None = None
+    speed_profile: tuple[tuple[float, float], ...] = ()
 
     def to_scenario(self) -> Scenario:
         """The scenario of this run.
@@ -119,7 +143,7 @@ class SimulationConfig:
             point = ScenarioPoint(
                 pinion_speed_hz=self.pinion_speed_hz, load_stage=self.load_stage,
                 pinion_torque_nm=None if self.load_stage is not None else self.pinion_torque_nm,
-                seed=self.seed)
+                seed=self.seed, speed_profile=tuple(self.speed_profile))
             spec = EncoderSpec(imperfections=dict(self.encoder_imperfections or {}))
             return Scenario(operating_point=point,
                             gear_pair_file=str(self.gear_file or 'fzg_c'),
@@ -150,7 +174,7 @@ def simulation_config(scenario: Scenario, **solver: object) -> SimulationConfig:
         pit='none' if scenario.healthy else 'scenario', rig_file=scenario.rig_file,
         gear_file=scenario.gear_pair_file, pinion_torque_nm=op.pinion_torque_nm, seed=op.seed,
         encoder_imperfections=dict(scenario.encoders.pinion.imperfections),
-        timer=scenario.timer, scenario=scenario, **solver)
+        timer=scenario.timer, scenario=scenario, speed_profile=op.speed_profile, **solver)
 
 
 @dataclass(frozen=True)
@@ -197,15 +221,25 @@ class Simulation:
         self.dt_s = float(cfg.time_step_s or self.rig.time_step_s)
         if not 0.0 < self.dt_s < 1e-3:
             raise ModelError(f'time step must be in (0, 1e-3) s, got {self.dt_s}')
-        self.omega = 2.0 * math.pi * self.scenario.operating_point.pinion_speed_hz
+        op = self.scenario.operating_point
+        #: the rigid-body pinion motion theta_r(t) (constant speed or the speed profile)
+        self.motion = RigidMotion(op.speed_profile, op.pinion_speed_hz)
+        #: the pinion speed at t = 0 (rad/s)
+        self.omega = 2.0 * math.pi * op.pinion_speed_hz
         sysm = self.system
         self.mean_mesh_moments = sysm.mean_mesh_moments()
         k_bar = sysm.stiffness + sysm.mesh_stiffness_matrix(self.mean_mesh_moments)
         self.damping = modal_damping_matrix(sysm.mass, k_bar, self.rig.modal_damping)
-        self.operators = nm.newmark_operators(sysm.mass, self.damping, sysm.stiffness,
-                                              sysm.force, sysm.basis, sysm.rigid_mode, self.dt_s)
-        self.sub_steps = nm.sub_step_table(sysm.mass, self.damping, sysm.stiffness, sysm.force,
-                                           sysm.basis, sysm.rigid_mode, self.dt_s)
+        #: load per unit rigid acceleration: F_e2 = -M R plus the motor's feed-forward torque
+        #: R^T M R at the drive node (no net load on the rigid-body mode)
+        self.inertial_load = _inertial_load(sysm)
+        gyro = getattr(sysm, 'gyroscopic', None)
+        if gyro is None:
+            gyro = getattr(sysm.assembly, 'gyroscopic', None)
+        #: G1 (None: no gyroscopic term, or all zero)
+        self.gyroscopic = None if gyro is None or not np.any(gyro) else np.asarray(gyro, float)
+        self._operator_cache: dict[float, tuple[nm.NewmarkOperators, nm.SubStepTable]] = {}
+        self.operators, self.sub_steps = self._operators_at(self._operator_speed(self.omega))
         self.step_count = 0
         self._requested_s = 0.0
         self._start_quasi_static()
@@ -220,16 +254,66 @@ class Simulation:
         self._run(0)  # load the compiled step loop now, not inside the first timed chunk
         self._started = False
 
+    def _operator_speed(self, omega: float) -> float:
+        """The speed (rad/s) whose operators a step at rigid speed ``omega`` uses.
+
+        Without a gyroscopic term one set serves every speed (key 0); at a constant speed the
+        exact speed; at a varying speed the GYRO_BIN_HZ bin's centre.
+        """
+        if self.gyroscopic is None:
+            return 0.0
+        if self.motion.constant:
+            return self.omega
+        step = 2.0 * math.pi * GYRO_BIN_HZ
+        return round(omega / step) * step
+
+    def _operators_at(self, speed: float) -> tuple[nm.NewmarkOperators, nm.SubStepTable]:
+        """The step and sub-step operators at operator speed ``speed`` (built once, cached)."""
+        cached = self._operator_cache.get(speed)
+        if cached is None:
+            sysm = self.system
+            gyro = None if self.gyroscopic is None else speed * self.gyroscopic
+            args = (sysm.mass, self.damping, sysm.stiffness, sysm.force, sysm.basis,
+                    sysm.rigid_mode, self.dt_s)
+            extra = {'gyroscopic': gyro, 'inertial_load': self.inertial_load}
+            cached = (nm.newmark_operators(*args, **extra), nm.sub_step_table(*args, **extra))
+            if len(self._operator_cache) >= 64:  # a long run-up: keep the memory bounded
+                self._operator_cache.pop(next(iter(self._operator_cache)))
+            self._operator_cache[speed] = cached
+        return cached
+
+    @contextmanager
+    def _accelerating(self, alpha: float) -> Iterator[None]:
+        """The system's load vector includes the inertial load of rigid acceleration ``alpha``."""
+        sysm = self.system
+        force = sysm.force
+        if alpha:
+            sysm.force = force + alpha * self.inertial_load
+        try:
+            yield
+        finally:
+            sysm.force = force
+
     def _start_quasi_static(self) -> None:
-        """Set x, v, a from the quasi-static trajectory around t = 0 (no start-up transient)."""
+        """Set x, v, a from the quasi-static trajectory around t = 0 (no start-up transient).
+
+        At a varying speed the trajectory is that of the profile's first segment (its speed and
+        acceleration at t = 0: the inertial load included).
+        """
         h = self.dt_s
-        qs = self.system.quasi_static(np.array([-h, 0.0, h]) * self.omega)
+        if self.motion.constant:
+            angles = np.array([-h, 0.0, h]) * self.omega
+        else:
+            angles = self.motion.angle(np.array([-h, 0.0, h]))
+        with self._accelerating(self.motion.initial_accel):
+            qs = self.system.quasi_static(angles)
         self.x = qs.x[1].copy()
         self.v = (qs.x[2] - qs.x[0]) / (2.0 * h)
         self.a = (qs.x[2] - 2.0 * qs.x[1] + qs.x[0]) / (h * h)
         # contact state: p, g and the tangent G at t = 0 (quasi-static: U g = F0 - K_c x)
-        g0 = np.linalg.lstsq(self.system.basis, self.system.force
-                             - self.system.stiffness @ self.x, rcond=None)[0]
+        force = self.system.force + self.motion.initial_accel * self.inertial_load
+        g0 = np.linalg.lstsq(self.system.basis, force - self.system.stiffness @ self.x,
+                             rcond=None)[0]
         self.p = np.concatenate([qs.p[1], g0, qs.mesh_moments[1].ravel()])
 
     def _encoders(self) -> tuple[Encoder, Encoder]:
@@ -247,7 +331,9 @@ class Simulation:
         """Return the run's self-description (gear pair, encoders, timer, scenario, model).
 
         ``scenario.resolved`` is the resolved scenario (`scenario.scenario_to_dict`): the run
-        can be made again from the bag alone.
+        can be made again from the bag alone. With a speed profile, ``operating_point`` carries
+        it and ``model['modes']`` lists the averaged model's modes ({frequency_hz,
+        mesh_strain_energy_share}) at the profile's mean speed, for a Campbell plot from the bag.
         """
         g = self.mesh.geometry
         pair = self.gear_config.pair
@@ -269,6 +355,12 @@ class Simulation:
             'contact_tolerance_m': CONTACT_TOLERANCE_M,
             'true_te_decimation': cfg.true_te_decimation,
         }
+        if op.speed_profile:  # a constant-speed run keeps the model description of before
+            model['modes'] = self._modes_list()
+            model['gyroscopic'] = self.gyroscopic is not None
+            model['gyroscopic_speed_bin_hz'] = GYRO_BIN_HZ
+            model['motor_feed_forward'] = 'rigid-body inertial torque at the drive node'
+
         return RigConfig(
             gear_pair=GearPair(
                 pinion_teeth=pair.pinion_teeth, gear_teeth=pair.gear_teeth,
@@ -279,7 +371,8 @@ class Simulation:
                 base_radius_m=tuple(g.base_radius_m)),
             encoders=self._encoders(), timer=scenario.timer,
             operating_point=OperatingPoint(op.pinion_speed_hz, op.load_stage,
-                                           self.system.pinion_torque_nm),
+                                           self.system.pinion_torque_nm,
+                                           speed_profile=op.speed_profile),
             scenario=RunDescription(
                 name=scenario_name(scenario), seed=op.seed,
                 pits=tuple(_jsonable(asdict(p)) for p in self.pits),
@@ -289,6 +382,25 @@ class Simulation:
                 resolved=scenario_to_dict(scenario)),
             model=model,
         )
+
+    def _modes_list(self) -> list[dict[str, float]]:
+        """The averaged model's modes at the run's mean speed (an offline Campbell plot's).
+
+        {frequency_hz, mesh_strain_energy_share} per mode with a non-zero frequency.
+        """
+        from gear_twin_sim.dynamics.modal import modal_analysis
+
+        kwargs = {}
+        lo, hi = (min(f for _, f in self.scenario.operating_point.speed_profile),
+                  max(f for _, f in self.scenario.operating_point.speed_profile)) \
+            if self.scenario.operating_point.speed_profile else (None, None)
+        if 'pinion_speed_hz' in inspect.signature(modal_analysis).parameters:
+            kwargs['pinion_speed_hz'] = (self.omega / (2.0 * math.pi) if lo is None
+                                         else 0.5 * (lo + hi))
+        modes = modal_analysis(self.system, self.mean_mesh_moments, **kwargs)
+        return [{'frequency_hz': float(f), 'mesh_strain_energy_share': float(share)}
+                for f, share in zip(modes.frequency_hz, modes.mesh_share, strict=True)
+                if f > 1e-6]
 
     def advance(self, duration_s: float) -> SimChunk:
         """Integrate on by ``duration_s`` (whole steps; requests accumulate) and return the chunk.
@@ -307,7 +419,8 @@ class Simulation:
             parts.append(self._initial_row())
             self._started = True
         while self.step_count < end_step:
-            parts.append(self._run(min(CHUNK_STEPS, end_step - self.step_count)))
+            parts.append(self._run(self._chunk_steps(min(CHUNK_STEPS,
+                                                         end_step - self.step_count))))
         steps = StepResults.concatenate(parts) if parts else self._empty()
         edges = {}
         if self.config.encoders:
@@ -326,26 +439,54 @@ class Simulation:
                               encoder_te_rad=steps.encoder_te_rad[keep])
         return SimChunk(edges, true_te, steps)
 
+    def _chunk_steps(self, steps: int) -> int:
+        """``steps``, cut where the operator speed changes (the steps after share one set)."""
+        if self.gyroscopic is None or self.motion.constant or steps <= 1:
+            return steps
+        k = self.step_count + 1 + np.arange(steps)
+        speeds = self.motion.speed(k * self.dt_s)
+        keys = np.array([self._operator_speed(w) for w in speeds[[0, -1]]])
+        if keys[0] == keys[1]:
+            return steps
+        step = 2.0 * math.pi * GYRO_BIN_HZ
+        bins = np.round(speeds / step)
+        change = np.flatnonzero(bins != bins[0])
+        return int(change[0]) if change.size else steps
+
     def _run(self, steps: int) -> StepResults:
         """Integrate ``steps`` steps (0: only load the compiled loop) and return their results."""
         k = self.step_count + 1 + np.arange(steps)
         time = k * self.dt_s
-        angles = self.omega * time
+        start = self.step_count * self.dt_s
+        motion = self.motion
+        if motion.constant:
+            angles = self.omega * time
+            speeds: np.ndarray | float = self.omega
+            accel = np.zeros(steps)
+            events = contact_events(self.mesh, self.omega * start, angles, nm.SUB_STEPS)
+            ops, table = self.operators, self.sub_steps
+        else:
+            angles = motion.angle(time)
+            speeds = motion.speed(time)
+            # F_e2 per step: the exact mean acceleration over it (a breakpoint inside a step
+            # gives the weighted mean of both slopes, the step's true change of speed)
+            accel = motion.mean_accel(time - self.dt_s, time)
+            events = contact_events(self.mesh, float(motion.angle(start)), angles, nm.SUB_STEPS,
+                                    motion.time_of_angle, time, start)
+            ops, table = self._operators_at(self._operator_speed(
+                float(speeds[0]) if steps else self.omega))
         h = self.system.cells(angles, self._history)
-        events = contact_events(self.mesh, self.omega * self.step_count * self.dt_s, angles,
-                                nm.SUB_STEPS)
-        ops = self.operators
         out = np.empty((steps, nm.N_OUT))
         failures = nm.run_steps(
             self.x, self.v, self.a, self.p, ops.a_state, ops.y_force,
-            ops.y_inertial, ops.z, ops.s, ops.u, ops.coefficients, self.dt_s, np.zeros(steps),
+            ops.y_inertial, ops.z, ops.s, ops.u, ops.coefficients, self.dt_s, accel,
             h.n_cells, h.line, h.axial, h.length, h.compliance, h.separation, h.radius, h.pair,
             self.system.coefficient, self.system.offset, self.system.output_dofs,
             self.system.ratio, CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS, self._memory,
-            self._memory_pair, out, events.kernel_args(self.sub_steps.kernel_args()))
+            self._memory_pair, out, events.kernel_args(table.kernel_args()))
         nm.check_failures(failures, steps)
         self.step_count += steps
-        return StepResults.from_loop(time, angles, out, self.omega, self.system.ratio,
+        return StepResults.from_loop(time, angles, out, speeds, self.system.ratio,
                                      self.mesh.geometry.base_radius_m[0])
 
     def _initial_row(self) -> StepResults:
@@ -358,7 +499,8 @@ class Simulation:
         out[0, nm.OUT_GEAR_ANGLE] = self.x[d[3]]
         out[0, nm.OUT_PINION_SPEED] = self.v[d[2]]
         out[0, nm.OUT_GEAR_SPEED] = self.v[d[3]]
-        qs = self.system.quasi_static(np.zeros(1))
+        with self._accelerating(self.motion.initial_accel):
+            qs = self.system.quasi_static(np.zeros(1))
         out[0, nm.OUT_FORCE_N] = qs.force_n[0]
         out[0, nm.OUT_LOADED_CELLS] = out[0, nm.OUT_ACTIVE_CELLS] = 1
         out[0, nm.OUT_TOOTH_PAIRS] = 1
@@ -369,6 +511,22 @@ class Simulation:
         return StepResults.from_loop(np.zeros(0), np.zeros(0), np.zeros((0, nm.N_OUT)),
                                      self.omega, self.system.ratio,
                                      self.mesh.geometry.base_radius_m[0])
+
+
+def _inertial_load(system: DynamicSystem) -> np.ndarray:
+    """The structure's load per unit rigid-body pinion acceleration (N m per rad/s^2).
+
+    F_e2 = -M R theta_r'' (Eq. 3) plus the motor's torque J R_d theta_r'' at the drive node,
+    J = R^T M R the rigid-body inertia referred to the pinion: the speed control supplies the
+    torque that accelerates the whole rig, so the load does no work on the rigid-body mode
+    (R^T load = 0) and each shaft carries the torque of the inertia beyond it.
+    """
+    mode = system.rigid_mode
+    inertia = float(mode @ system.mass @ mode)
+    drive = node_dofs(system.rig.drive_node)[THETA]
+    load = -(system.mass @ mode)
+    load[drive] += inertia / mode[drive]
+    return load
 
 
 def scenario_name(scenario: Scenario) -> str:

@@ -12,7 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gear_msgs_py.rig_config import check_pinion_speed
+from gear_msgs_py.errors import ConfigError
+from gear_msgs_py.rig_config import check_pinion_speed, parse_speed_profile
 from gear_twin_sim.scenario import (
     Scenario,
     default_scenario,
@@ -39,14 +40,24 @@ def add_file_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_run_arguments(parser: argparse.ArgumentParser, *, speed: bool = True,
-                      pit: bool = True) -> None:
-    """The operating-point and fault overrides: load stage, speed, pit, seed."""
+                      pit: bool = True, profile: bool = True) -> None:
+    """The operating-point and fault overrides: load stage, speed, speed profile, pit, seed.
+
+    ``--speed-profile`` comes with the speed flags (``speed`` and ``profile`` both True).
+    """
     parser.add_argument('--load-stage', type=int, default=None,
                         help='FZG load stage 4..10 (sets the pinion torque; default: the '
                              'scenario\'s, 7)')
     if speed:
         parser.add_argument('--speed-hz', type=float, default=None,
-                            help='pinion speed, Hz (default: the scenario\'s, 30)')
+                            help='pinion speed, Hz (default: the scenario\'s, 30); replaces '
+                                 'the scenario\'s speed profile')
+        if profile:
+            parser.add_argument('--speed-profile', metavar='T:F,...', default=None,
+                                help='pinion speed against time, s:Hz pairs, e.g. 0:10,6:50 '
+                                     '(linear between them, held after the last; first at '
+                                     't = 0): a run-up or coast-down; replaces the '
+                                     'scenario\'s speed')
         parser.add_argument('--seed', type=int, default=None,
                             help='scenario seed (default: the scenario\'s, 0)')
     if pit:
@@ -66,6 +77,15 @@ def scenario_of(args: argparse.Namespace, imperfections: dict | None = None) -> 
     speed = getattr(args, 'speed_hz', None)
     if speed is not None:
         check_pinion_speed(speed, '--speed-hz')
+    text = getattr(args, 'speed_profile', None)
+    profile = None
+    if text is not None:
+        if speed is not None:
+            raise ValueError('give --speed-hz or --speed-profile, not both')
+        try:
+            profile = parse_speed_profile(text, '--speed-profile')
+        except ConfigError as exc:
+            raise ValueError(str(exc)) from None
     seed = getattr(args, 'seed', None)
     if seed is not None and not 0 <= seed <= MAX_SEED:
         raise ValueError(f'--seed must be an integer in 0..{MAX_SEED}, got {seed}')
@@ -73,7 +93,7 @@ def scenario_of(args: argparse.Namespace, imperfections: dict | None = None) -> 
         base, load_stage=getattr(args, 'load_stage', None),
         pinion_torque_nm=getattr(args, 'torque_nm', None), pinion_speed_hz=speed, seed=seed,
         pit=getattr(args, 'pit', None), rig_file=args.config, gear_pair_file=args.gear_config,
-        encoder_imperfections=imperfections)
+        encoder_imperfections=imperfections, speed_profile=profile)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -17,6 +17,7 @@ A positive rigid-body pinion rotation is +z; the gear turns about -z (elastic DO
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba as nb
@@ -179,7 +180,9 @@ class ContactEvents:
 
 
 def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarray,
-                   sub_steps: int) -> ContactEvents:
+                   sub_steps: int, time_of_angle: Callable[[np.ndarray], np.ndarray] | None = None,
+                   times_s: np.ndarray | None = None, start_time_s: float = 0.0,
+                   ) -> ContactEvents:
     """Find the spur contact-line entries and exits inside the steps ending at ``angles_rad``.
 
     Pair m's line lies at s = r_b1 theta + s_I - m p_b (mesh.kernels); it is in the active
@@ -187,11 +190,18 @@ def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarr
     just after theta = (s_E - s_I + m p_b) / r_b1. A helical line's active length changes
     continuously (it is clipped at the area's corners): no events.
 
+    The event's place in its step is its time: at a constant speed the angle's fraction of
+    the step; at a varying speed the instant t(theta*) from ``time_of_angle`` (the inverse of
+    the rigid angle theta_r(t), rigid_motion.RigidMotion.time_of_angle).
+
     Args:
         mesh: the mesh model.
         start_angle_rad: rigid-body pinion angle at the start of the first step.
         angles_rad: rigid-body angles at the ends of the steps (ascending).
         sub_steps: sub-steps per step (newmark.SUB_STEPS).
+        time_of_angle: t(theta_r) at a varying speed (None: constant speed).
+        times_s: times of the step ends (with ``time_of_angle``).
+        start_time_s: time of the first step's start (with ``time_of_angle``).
 
     Returns:
         The events in time order, with the cells on both sides of each.
@@ -212,10 +222,19 @@ def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarr
             for i in np.flatnonzero(last >= first):
                 for m in range(int(first[i]), int(last[i]) + 1):
                     angle = origin + m * period
-                    fraction = (angle - starts[i]) / (ends[i] - starts[i])
                     steps.append(int(i))
-                    subs.append(int(min(max(round(fraction * sub_steps), 1), sub_steps - 1)))
+                    if time_of_angle is None:
+                        fraction = (angle - starts[i]) / (ends[i] - starts[i])
+                        subs.append(int(min(max(round(fraction * sub_steps), 1),
+                                            sub_steps - 1)))
                     angles.append(angle)
+    if time_of_angle is not None and steps:
+        index = np.array(steps, dtype=np.int64)
+        ends_t = np.asarray(times_s, dtype=float)
+        starts_t = np.concatenate([[start_time_s], ends_t[:-1]])
+        fraction = ((time_of_angle(np.array(angles)) - starts_t[index])
+                    / (ends_t[index] - starts_t[index]))
+        subs = list(np.clip(np.round(fraction * sub_steps), 1, sub_steps - 1).astype(np.int64))
     order = np.lexsort((np.array(subs, dtype=np.int64), np.array(steps, dtype=np.int64)))
     step = np.array(steps, dtype=np.int64)[order]
     sub = np.array(subs, dtype=np.int64)[order]

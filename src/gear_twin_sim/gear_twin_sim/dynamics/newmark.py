@@ -76,7 +76,8 @@ def newmark_coefficients(dt_s: float) -> np.ndarray:
 
 def newmark_operators(
     mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray,
-    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float,
+    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float, *,
+    gyroscopic: np.ndarray | None = None, inertial_load: np.ndarray | None = None,
 ) -> NewmarkOperators:
     """Factorise the structural part for step ``dt_s`` and return the step operators.
 
@@ -86,14 +87,21 @@ def newmark_operators(
         basis: U (n x 3), V(M) = U {1, s, z} (mesh_coupling.structural_basis); zeros if no mesh.
         rigid_mode: R (n), the DOF pattern of a unit rigid-body rotation (Fe2 = -M R theta_r'').
         dt_s: time step (s).
+        gyroscopic: Omega1 G1 (n x n, skew) at the speed the operators are for, added to C
+            (M x'' + (C + Omega1 G1) x' + K x = F); None: none (Khat^-1 then symmetric).
+        inertial_load: the load per unit rigid-body acceleration (n); None: -M R (Fe2 alone).
 
     Returns:
         The operators of the compiled loop.
     """
     a = newmark_coefficients(dt_s)
+    if gyroscopic is not None:
+        damping = damping + gyroscopic
     k_hat = stiffness + a[0] * mass + a[1] * damping
     k_inv = np.linalg.inv(k_hat)
-    k_inv = 0.5 * (k_inv + k_inv.T)
+    if gyroscopic is None:
+        k_inv = 0.5 * (k_inv + k_inv.T)
+    load = -(mass @ rigid_mode) if inertial_load is None else np.asarray(inertial_load, float)
     z = k_inv @ basis
     return NewmarkOperators(
         dt_s=dt_s,
@@ -102,7 +110,7 @@ def newmark_operators(
             k_inv @ (a[2] * mass + a[4] * damping),
             k_inv @ (a[3] * mass + a[5] * damping)])),
         y_force=k_inv @ force,
-        y_inertial=-(k_inv @ (mass @ rigid_mode)),
+        y_inertial=k_inv @ load,
         z=np.ascontiguousarray(z),
         s=np.ascontiguousarray(basis.T @ z),
         u=np.ascontiguousarray(basis),
@@ -136,7 +144,8 @@ class SubStepTable:
 
 def sub_step_table(
     mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray,
-    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float, sub_steps: int = SUB_STEPS,
+    basis: np.ndarray, rigid_mode: np.ndarray, dt_s: float, sub_steps: int = SUB_STEPS, *,
+    gyroscopic: np.ndarray | None = None, inertial_load: np.ndarray | None = None,
 ) -> SubStepTable:
     """Return the operators of every sub-step length k dt / sub_steps (k = 1 .. sub_steps - 1).
 
@@ -148,7 +157,8 @@ def sub_step_table(
     if sub_steps < 2:
         raise SolverError(f'sub_steps must be >= 2, got {sub_steps}')
     ops = [newmark_operators(mass, damping, stiffness, force, basis, rigid_mode,
-                             k * dt_s / sub_steps) for k in range(1, sub_steps)]
+                             k * dt_s / sub_steps, gyroscopic=gyroscopic,
+                             inertial_load=inertial_load) for k in range(1, sub_steps)]
     return SubStepTable(
         a_state=np.ascontiguousarray(np.stack([o.a_state for o in ops])),
         y_force=np.ascontiguousarray(np.stack([o.y_force for o in ops])),

@@ -53,12 +53,23 @@ class StepResults:
 
     @classmethod
     def from_loop(cls, time_s: np.ndarray, pinion_angle_rad: np.ndarray, out: np.ndarray,
-                  pinion_speed_rad_s: float, ratio: float, base_radius_m: float) -> StepResults:
+                  pinion_speed_rad_s: np.ndarray | float, ratio: float,
+                  base_radius_m: float) -> StepResults:
         """Convert the compiled loop's output array into named channels (total encoder angles).
 
         The gear shaft turns about -z: its angle in its own drive direction is
         theta_rigid / ratio minus its elastic DOF theta (about +z).
+
+        Args:
+            time_s: step-end times (s).
+            pinion_angle_rad: rigid-body pinion angle theta_r at those times (rad).
+            out: the compiled loop's (steps, N_OUT) array.
+            pinion_speed_rad_s: rigid-body pinion speed omega(t) at each step (rad/s), an
+                array of the steps' length (a float: the same at every step).
+            ratio: Z2 / Z1.
+            base_radius_m: pinion base radius (m), for the TE in um.
         """
+        speed = np.broadcast_to(np.asarray(pinion_speed_rad_s, dtype=float), time_s.shape)
         te = out[:, nm.OUT_TE_RAD].copy()
         loaded = out[:, nm.OUT_LOADED_CELLS].astype(np.int64)
         active = out[:, nm.OUT_ACTIVE_CELLS].astype(np.int64)
@@ -73,8 +84,8 @@ class StepResults:
             iterations=out[:, nm.OUT_ITERATIONS].astype(np.int64),
             pinion_encoder_angle_rad=pinion_angle_rad + out[:, nm.OUT_PINION_ANGLE],
             gear_encoder_angle_rad=pinion_angle_rad / ratio - out[:, nm.OUT_GEAR_ANGLE],
-            pinion_encoder_speed_rad_s=pinion_speed_rad_s + out[:, nm.OUT_PINION_SPEED],
-            gear_encoder_speed_rad_s=pinion_speed_rad_s / ratio - out[:, nm.OUT_GEAR_SPEED],
+            pinion_encoder_speed_rad_s=speed + out[:, nm.OUT_PINION_SPEED],
+            gear_encoder_speed_rad_s=speed / ratio - out[:, nm.OUT_GEAR_SPEED],
             # theta1 + e1 - ratio (theta1 / ratio - e2): the rigid parts cancel exactly
             encoder_te_rad=out[:, nm.OUT_PINION_ANGLE] + ratio * out[:, nm.OUT_GEAR_ANGLE],
         )

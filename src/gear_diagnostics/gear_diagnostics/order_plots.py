@@ -1,7 +1,7 @@
 """PNG figures of an order analysis (matplotlib, Agg backend); the core never imports this module.
 
 - ``plot_campbell``: frequency against pinion speed, the mesh harmonic lines f = k Z1 f1 with
-  their amplitudes as colour, the detected resonances and the model's modes;
+  their amplitudes as colour, the detected resonances and the model's mesh-coupled modes;
 - ``plot_order_tracks``: amplitude of each mesh harmonic (um) against pinion speed (Hz);
 - ``plot_order_map``: speed x order map of the windows' spectra;
 - ``plot_frequency_map``: the same spectra on a speed x frequency map.
@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gear_diagnostics.orders import MODE_MIN_SHARE, mesh_coupled_modes
 from gear_diagnostics.plots import pyplot
 
 if TYPE_CHECKING:
@@ -49,9 +50,10 @@ def plot_campbell(analysis: OrderAnalysis, path: str | Path) -> Path:
     dots = ax.scatter(np.repeat(speed, freq.shape[1]), freq.ravel(),
                       c=_log_um(analysis.amplitude_um).ravel(), s=6, cmap='viridis', zorder=2)
     fig.colorbar(dots, ax=ax, label='log10 harmonic amplitude (um)')
-    for i, mode in enumerate(analysis.model_modes):
+    for i, mode in enumerate(mesh_coupled_modes(analysis.model_modes)):
         ax.axhline(mode['frequency_hz'], color='tab:blue', ls='--', lw=0.8,
-                   label='model mode' if i == 0 else None)
+                   label=f'model mode (mesh strain energy >= {MODE_MIN_SHARE:.0%})'
+                   if i == 0 else None)
     for i, res in enumerate(analysis.resonances):
         f0 = res['frequency_hz']
         ax.axhline(f0, color='tab:red', lw=0.8, label='detected resonance' if i == 0 else None)

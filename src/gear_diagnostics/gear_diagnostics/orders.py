@@ -43,11 +43,15 @@ MIN_HARMONICS = 2
 MIN_SNR = 5.0
 #: A record whose speed spans less than this relative range has no resolvable resonance.
 MIN_SPEED_SPAN = 0.05
+#: A peak beside a higher one needs a valley this deep (fraction of its amplitude) between.
+MIN_VALLEY = 0.1
 #: Windows whose speeds differ by less than this (relative) are one point of a track.
 MERGE_TOLERANCE = 5e-4
 #: Peaks whose window smears the track over at most this fraction of the half-power bandwidth
 #: give the damping ratio (more smear widens the band: the ratio is then an upper bound).
 SHARP_SMEAR = 0.5
+#: Model modes with less of their strain energy in the mesh than this are not TE-visible.
+MODE_MIN_SHARE = 0.01
 #: Windows read in one FFT batch (bounds the memory of long records).
 _BATCH_WINDOWS = 256
 _HALF_POWER = 1.0 / np.sqrt(2.0)
@@ -70,6 +74,8 @@ class TrackPeak:
             (the smearing of the track; the bandwidth is trustworthy when it is several times
             this).
         speed_hz: pinion speed at the peak.
+        one_sided: the band is mirrored from one side (a higher neighbouring peak rises
+            before the other side falls to the half-power level).
     """
 
     harmonic: int
@@ -81,6 +87,7 @@ class TrackPeak:
     points_in_band: int
     window_span_hz: float
     speed_hz: float
+    one_sided: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """JSON object with the attribute names as keys."""
@@ -307,20 +314,26 @@ def _merged_track(
     return np.bincount(group, weights=f) / count, merged
 
 
-def _crossing(f: np.ndarray, a: np.ndarray, i: int, level: float, step: int) -> float | None:
+def _crossing(f: np.ndarray, a: np.ndarray, i: int, level: float, step: int
+              ) -> tuple[float | None, float]:
     """Frequency where the track first falls below ``level`` walking from ``i`` by ``step``.
 
-    None when the track ends first or rises above a[i] before (the peak is not isolated).
+    Returns:
+        (frequency, deepest dip): frequency None when the track ends first, or rises above
+        a[i] first (a neighbouring, higher peak); the dip is the lowest amplitude on the way
+        to that higher point (a[i] when the track ends).
     """
     side = a[i + 1:] if step > 0 else a[:i][::-1]
     below = np.flatnonzero(side < level)
     higher = np.flatnonzero(side > a[i])
-    if below.size == 0 or (higher.size and higher[0] < below[0]):
-        return None
+    if higher.size and (below.size == 0 or higher[0] < below[0]):
+        return None, float(side[:higher[0]].min(initial=a[i]))
+    if below.size == 0:
+        return None, float(a[i])
     j = i + step * (int(below[0]) + 1)  # first point below; j - step is still above
     inner = j - step
     frac = (a[inner] - level) / (a[inner] - a[j])
-    return float(f[inner] + frac * (f[j] - f[inner]))
+    return float(f[inner] + frac * (f[j] - f[inner])), float(level)
 
 
 def _vertex(f: np.ndarray, a: np.ndarray, i: int) -> float:
@@ -340,7 +353,8 @@ def _track_peaks(
 
     A local maximum counts when the track falls to 1/sqrt(2) of it on both sides before rising
     above it (so not at a track end, i.e. not at the profile's start or end, and the highest of
-    its lobe), and when it stands MIN_SNR times above the noise floor.
+    its lobe), or on one side with a valley of MIN_VALLEY or more towards a higher neighbour on
+    the other (band mirrored), and when it stands MIN_SNR times above the noise floor.
     """
     candidates, _ = find_peaks(a)
     if candidates.size == 0:
@@ -349,17 +363,29 @@ def _track_peaks(
     out = []
     for i, left, right in zip(candidates, left_base, right_base, strict=True):
         level = a[i] * _HALF_POWER
-        lo, hi = _crossing(f, a, i, level, -1), _crossing(f, a, i, level, +1)
-        if lo is None or hi is None or a[i] < MIN_SNR * noise[i]:
+        (lo, lo_dip), (hi, hi_dip) = _crossing(f, a, i, level, -1), _crossing(f, a, i, level, +1)
+        if a[i] < MIN_SNR * noise[i] or (lo is None and hi is None):
             continue
         f0 = _vertex(f, a, i)
+        if lo is None or hi is None:
+            # One side runs into a higher neighbouring peak before the half-power level: the
+            # band is mirrored from the other side, if the valley between them is deep enough;
+            # a side that reaches the track's end (profile start or end) is no peak.
+            dip = lo_dip if lo is None else hi_dip
+            if dip > (1.0 - MIN_VALLEY) * a[i]:
+                continue
+            lo = 2.0 * f0 - hi if lo is None else lo
+            hi = 2.0 * f0 - lo if hi is None else hi
+            one_sided = True
+        else:
+            one_sided = False
         base = max(a[left], a[right])
         out.append(TrackPeak(
             harmonic=int(harmonic), frequency_hz=f0, damping_ratio=(hi - lo) / (2.0 * f0),
             bandwidth_hz=hi - lo, peak_amplitude_um=float(a[i]),
             strength=float(a[i] / base) if base > 0 else float('inf'),
             points_in_band=int(np.count_nonzero((f >= lo) & (f <= hi))),
-            window_span_hz=float(span[i]), speed_hz=float(speed[i]),
+            window_span_hz=float(span[i]), speed_hz=float(speed[i]), one_sided=one_sided,
         ))
     return out
 
@@ -443,12 +469,22 @@ def _resonances(peaks: Sequence[TrackPeak]) -> list[dict[str, Any]]:
     return out
 
 
+def mesh_coupled_modes(modes: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The modes with at least MODE_MIN_SHARE of their strain energy in the mesh (all if unknown).
+
+    Only modes that strain the mesh are excited by the TE and show in it.
+    """
+    return [m for m in modes if m.get('mesh_strain_energy_share') is None
+            or m['mesh_strain_energy_share'] >= MODE_MIN_SHARE]
+
+
 def _add_nearest_mode(resonances: list[dict[str, Any]], modes: Sequence[Mapping[str, Any]]
                       ) -> None:
-    """Give each resonance the model mode nearest in frequency and the relative difference."""
-    if not modes:
+    """Give each resonance the mesh-coupled model mode nearest in frequency, and the difference."""
+    coupled = mesh_coupled_modes(modes)
+    if not coupled:
         return
-    freqs = np.array([m['frequency_hz'] for m in modes])
+    freqs = np.array([m['frequency_hz'] for m in coupled])
     for res in resonances:
         nearest = int(np.argmin(np.abs(freqs - res['frequency_hz'])))
         res['model_mode_hz'] = float(freqs[nearest])

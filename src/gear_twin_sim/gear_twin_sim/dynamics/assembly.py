@@ -1,8 +1,8 @@
-"""Assembly of the global mass and constant stiffness matrices (M and K_c of Eq. 3-4)."""
+"""Assembly of the global mass, constant stiffness and gyroscopic matrices (M, K_c, G)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -13,7 +13,10 @@ from gear_twin_sim.dynamics.errors import ModelError
 
 
 class Element(Protocol):
-    """What the assembly needs of an element: a name, its DOFs and its (K, M)."""
+    """What the assembly needs of an element: a name, its DOFs and its (K, M).
+
+    An element of a spinning body also has ``gyroscopic()``: its G per unit spin about +z.
+    """
 
     name: str
 
@@ -24,12 +27,25 @@ class Element(Protocol):
 
 @dataclass
 class Assembly:
-    """Global M and K_c of a set of elements on ``n_nodes`` six-DOF nodes."""
+    """Global M, K_c and G of a set of elements on ``n_nodes`` six-DOF nodes.
+
+    Args:
+        elements: the elements.
+        n_nodes: number of nodes.
+        node_spin: spin speed of each node's body about +z per unit reference speed
+            (None: every node spins at the reference speed; a node left out does not spin).
+
+    Attributes:
+        gyroscopic: skew G1 such that the gyroscopic force is -Omega G1 x' at the reference
+            spin speed Omega (rad/s): each element's G times its nodes' spin.
+    """
 
     elements: Sequence[Element]
     n_nodes: int = 6
+    node_spin: Mapping[int, float] | None = None
     mass: np.ndarray = field(init=False, repr=False)
     stiffness: np.ndarray = field(init=False, repr=False)
+    gyroscopic: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         names = [e.name for e in self.elements]
@@ -45,6 +61,31 @@ class Assembly:
             k, m = element.matrices()
             self.stiffness[np.ix_(idx, idx)] += k
             self.mass[np.ix_(idx, idx)] += m
+        self.set_spin(self.node_spin)
+
+    def set_spin(self, node_spin: Mapping[int, float] | None) -> None:
+        """Set the spin of every node (as ``node_spin`` of the constructor) and rebuild G1.
+
+        Raises:
+            ModelError: a spinning element joins nodes of different spin.
+        """
+        self.node_spin = None if node_spin is None else dict(node_spin)
+        n = self.n_dofs
+        self.gyroscopic = np.zeros((n, n))
+        for element in self.elements:
+            matrix = getattr(element, 'gyroscopic', None)
+            if matrix is None:
+                continue
+            idx = element.dofs()
+            nodes = sorted({int(i) // DOFS_PER_NODE + 1 for i in idx})
+            if self.node_spin is None:
+                spins = {1.0}
+            else:
+                spins = {float(self.node_spin.get(node, 0.0)) for node in nodes}
+            if len(spins) != 1:
+                raise ModelError(f'element {element.name} joins nodes {nodes} of different '
+                                 f'spin {sorted(spins)}')
+            self.gyroscopic[np.ix_(idx, idx)] += spins.pop() * matrix()
 
     @property
     def n_dofs(self) -> int:

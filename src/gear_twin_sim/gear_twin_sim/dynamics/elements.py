@@ -152,16 +152,45 @@ class TimoshenkoBeam:
             [c, d, a, -b],
             [-d, -f, -b, e],
         ])
+        rotary = rho * inertia * self._rotary_shape()
+        return k, translation + rotary
+
+    def _rotary_shape(self) -> np.ndarray:
+        """Return R = int N_r^T N_r dz of one bending plane on (v1, slope1, v2, slope2).
+
+        N_r interpolates the cross-section rotation; rho I R is the rotary-inertia part of the
+        consistent mass (Przemieniecki) and 2 rho I R the gyroscopic block (Nelson & McVaugh).
+        """
+        L = self.length_m
+        phi = self.shear_parameter
+        p2 = phi * phi
         g = (1 / 10 - phi / 2) * L
         h = (2 / 15 + phi / 6 + p2 / 3) * L**2
         j = (-1 / 30 - phi / 6 + p2 / 6) * L**2
-        rotary = rho * inertia / ((1 + phi) ** 2 * L) * np.array([
+        return 1.0 / ((1 + phi) ** 2 * L) * np.array([
             [6 / 5, g, -6 / 5, g],
             [g, h, -g, j],
             [-6 / 5, -g, 6 / 5, -g],
             [g, j, -g, h],
         ])
-        return k, translation + rotary
+
+    def gyroscopic(self) -> np.ndarray:
+        """Return G (12x12 on ``dofs()``, skew) per unit spin about +z: force = -Omega G x'.
+
+        The kinetic energy of the spinning sections, Omega int rho I_p phi' psi dz with
+        I_p = 2 I (Nelson & McVaugh 1976; Friswell et al. 2010), with
+        psi = N_r q_xz and phi = -N_r t q_yz (the slope of w is -phi), gives by Lagrange
+        G[xz, yz] = 2 rho I R t and G[yz, xz] = -2 rho I t R: the matrix of ROSS's
+        ShaftElement.G() in this DOF order.
+        """
+        block = 2.0 * self.material.density_kg_m3 * self.second_moment_m4 * self._rotary_shape()
+        xz = [V, PSI, DOFS_PER_NODE + V, DOFS_PER_NODE + PSI]
+        yz = [W, PHI, DOFS_PER_NODE + W, DOFS_PER_NODE + PHI]
+        t = np.diag([1.0, -1.0, 1.0, -1.0])
+        g = np.zeros((12, 12))
+        g[np.ix_(xz, yz)] = block @ t
+        g[np.ix_(yz, xz)] = -t @ block
+        return g
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """Return (K, M), 12x12 on ``dofs()``."""
@@ -234,6 +263,18 @@ class RigidDisk:
             self.polar_inertia_kg_m2,
         ])
         return np.zeros((6, 6)), m
+
+    def gyroscopic(self) -> np.ndarray:
+        """Return G (6x6, skew) per unit spin about +z: force = -Omega G x'.
+
+        Euler's equations of a disk spinning at Omega with small tilts phi (about x) and psi
+        (about y): I_d phi'' + I_p Omega psi' = M_x, I_d psi'' - I_p Omega phi' = M_y
+        (Friswell et al. 2010, rigid rotor and disk models).
+        """
+        g = np.zeros((6, 6))
+        g[PHI, PSI] = self.polar_inertia_kg_m2
+        g[PSI, PHI] = -self.polar_inertia_kg_m2
+        return g
 
 
 @dataclass(frozen=True)

@@ -62,6 +62,10 @@ class DynamicSystem:
         n = self.assembly.n_dofs
         z1, z2 = self.mesh.geometry.teeth
         self.ratio = z2 / z1
+        # the pinion shaft spins at Omega1 about +z, the gear shaft at Omega1 Z1/Z2 about -z
+        spin = {node: 1.0 for node in self.rig.pinion_shaft_nodes}
+        spin.update({node: -1.0 / self.ratio for node in self.rig.gear_shaft_nodes})
+        self.assembly.set_spin(spin)
         self.basis = structural_basis(self.mesh, self.rig.pinion_node, self.rig.gear_node, n)
         # The torque pair of the motor (drive node) and the load (load node), per unit torque.
         self.torque_pattern = np.zeros(n)
@@ -132,6 +136,11 @@ class DynamicSystem:
     def stiffness(self) -> np.ndarray:
         """Constant stiffness K_c (shafts, bearings, loop, motor)."""
         return self.assembly.stiffness
+
+    @property
+    def gyroscopic(self) -> np.ndarray:
+        """Skew G1: the gyroscopic force is -Omega1 G1 x' at pinion spin Omega1 (rad/s)."""
+        return self.assembly.gyroscopic
 
     def te_rad(self, x: np.ndarray) -> np.ndarray:
         """TE at the gear bodies (pinion rad): theta2 + (Z2/Z1) theta5 of the elastic DOFs."""

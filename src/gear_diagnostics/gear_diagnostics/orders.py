@@ -3,13 +3,14 @@
 TE is sampled once per pinion encoder edge, i.e. in angle, so a mesh harmonic k (pinion order
 k Z1) stays on one order whatever the speed does; only its amplitude changes, with the dynamic
 amplification at its frequency f = k Z1 f1. The record is cut into short windows of a few
-pinion revolutions (Blackman, overlapped; Randall, *Vibration-based Condition Monitoring*,
-2nd ed., Sec. 3.6 on order tracking); each window gives the amplitude of every mesh harmonic and
+pinion revolutions (Blackman, overlapped; order tracking as in Randall 2011,
+*Vibration-based Condition Monitoring*); each window gives the amplitude of every mesh harmonic and
 its mean speed from the edge times. Plotted against frequency, the track of each harmonic is
 the TE's dynamic amplification sampled along its sweep: a resonance at f0 shows in every
 harmonic that sweeps across f0, at the speed f0 / (k Z1). ``resonances`` are the frequencies at
 which the tracks of several harmonics peak together; each peak's damping ratio is the half-power
-bandwidth estimate zeta = (f2 - f1) / (2 f0) (Ewins, *Modal Testing*, 2nd ed., Sec. 4.3).
+bandwidth estimate zeta = (f2 - f1) / (2 f0) (Ewins 2000, *Modal Testing*, 2nd ed., the
+peak-amplitude method of SDOF modal analysis).
 
 The core is pure numpy/scipy; ``order_plots`` draws the figures.
 """

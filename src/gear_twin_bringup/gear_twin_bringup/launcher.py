@@ -46,6 +46,13 @@ STOP_STALL_S = 10.0
 STOP_LIMIT_S = 60.0
 #: After SIGTERM, the wait before SIGKILL, s.
 TERM_WAIT_S = 5.0
+#: Nice value of the node processes (setpriority(2)). The paced twin has to keep the wall
+#: clock, and its consumers have to keep up with it, while other work shares the cores: at -10
+#: the scheduler's weight of each node is about 9 times that of a process at the default 0
+#: (sched(7): CFS weights grow about 1.25 times per nice step), so a CPU-bound neighbour no
+#: longer takes half of the core the twin needs. Unprivileged processes may not lower their
+#: nice value (EPERM; needs CAP_SYS_NICE or RLIMIT_NICE): the nodes then keep the launcher's.
+NODE_NICE = -10
 
 
 def progress_mark(pid: int) -> tuple[int, int, int] | None:
@@ -79,14 +86,15 @@ def _load_prctl() -> Callable[..., int] | None:
 _PRCTL = _load_prctl()
 
 
-def child_setup(parent_pid: int) -> Callable[[], None]:
+def child_setup(parent_pid: int, nice: int | None = None) -> Callable[[], None]:
     """The ``preexec_fn`` of a node process: die with the launcher, ignore an early Ctrl-C.
 
     In the child, between fork and exec: SIGTERM is requested for when the parent dies (kept
     across exec), and if the parent is already gone the child ends at once. SIGINT starts
     ignored (kept across exec, and Python then installs no KeyboardInterrupt handler), so a
     Ctrl-C while the node is still importing prints no traceback; ``run_node`` installs the
-    real handler, and the launcher repeats its SIGINT until the node takes it.
+    real handler, and the launcher repeats its SIGINT until the node takes it. With ``nice``
+    the child sets that nice value (kept across exec) where it is allowed to.
     """
 
     def setup() -> None:
@@ -95,8 +103,19 @@ def child_setup(parent_pid: int) -> Callable[[], None]:
             _PRCTL(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
         if os.getppid() != parent_pid:
             os._exit(1)
+        if nice is not None:
+            with contextlib.suppress(OSError):  # not permitted: keep the parent's value
+                os.setpriority(os.PRIO_PROCESS, 0, nice)
 
     return setup
+
+
+def process_nice(pid: int) -> int | None:
+    """The nice value of a running process (None: it has ended)."""
+    try:
+        return os.getpriority(os.PRIO_PROCESS, pid)
+    except OSError:
+        return None
 
 
 class StopSignals:
@@ -149,6 +168,7 @@ class GraphRun:
         parameters: per node name, parameter overrides (``-p key:=value``).
         env: environment of the processes (default: this process's).
         log_dir: where each node's stdout/stderr go (``<name>.log``); None = inherit.
+        nice: nice value of the node processes (``NODE_NICE``; None = the launcher's own).
     """
 
     nodes: Sequence[GraphNode]
@@ -157,6 +177,7 @@ class GraphRun:
     parameters: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
     env: Mapping[str, str] | None = None
     log_dir: Path | None = None
+    nice: int | None = NODE_NICE
     processes: dict[str, subprocess.Popen] = field(default_factory=dict)
     _logs: list[IO[bytes]] = field(default_factory=list)
 
@@ -181,7 +202,8 @@ class GraphRun:
             self._logs.append(out)
         self.processes[node.name] = subprocess.Popen(
             command, env=dict(self.env) if self.env is not None else None, stdout=out,
-            stderr=subprocess.STDOUT if out else None, preexec_fn=child_setup(os.getpid()),
+            stderr=subprocess.STDOUT if out else None,
+            preexec_fn=child_setup(os.getpid(), self.nice),
         )
 
     def returncodes(self) -> dict[str, int | None]:

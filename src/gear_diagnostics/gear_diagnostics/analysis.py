@@ -42,6 +42,7 @@ from gear_diagnostics.spectrum import (
 )
 from gear_diagnostics.tsa import SynchronousSignals, decompose, gear_signals, pinion_signals
 from gear_diagnostics.windowing import whole_hunting_record
+from gear_encoders.consistency import te_speed_windows
 from gear_encoders.speed_profile import SpeedSchedule
 
 if TYPE_CHECKING:
@@ -111,6 +112,18 @@ class Analysis:
     baseline_reason: str | None = None
     faults: tuple[LocalFault, ...] = ()
     distributed: tuple[DistributedError, ...] = ()
+    speed_range_hz: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def speed_varies(self) -> bool:
+        """True when the pinion speed changed by more than 1 % over the record (a run-up).
+
+        Everything in orders (spectrum, harmonics, sidebands, ESD band, TSA, location) is then
+        as valid as at a steady speed; a value in Hz (``mesh_frequency_hz``, the spectrum's Hz
+        axis, a sideband's ``spacing_hz``) is at the record's mean speed only.
+        """
+        low, high = self.speed_range_hz
+        return low > 0 and high / low - 1.0 > SPEED_VARIES
 
     def history_entry(self) -> HistoryEntry:
         """The light record of this analysis for the ``history`` of later ones."""
@@ -146,6 +159,19 @@ class Analysis:
             'baseline_used': self.baseline_used,
             'baseline_reason': self.baseline_reason,
         }
+
+
+#: Relative change of the pinion speed over a record (between its slowest and fastest
+#: revolution) above which the record is a run-up or coast-down (``Analysis.speed_varies``).
+SPEED_VARIES = 0.01
+
+
+def _speed_range_hz(record: TeBatch, lines: int, mean_hz: float) -> tuple[float, float]:
+    """Slowest and fastest one-revolution mean pinion speed of the record, Hz."""
+    windows = te_speed_windows(record.edge_index, record.time_s, lines)
+    if windows is None:
+        return mean_hz, mean_hz
+    return float(windows.speed_hz.min()), float(windows.speed_hz.max())
 
 
 #: Native bins on each side of a mesh harmonic left out of the excess spectrum: the Blackman
@@ -385,4 +411,5 @@ def analyze_te(
         baseline_reason=baseline_reason,
         faults=faults,
         distributed=distributed_errors(record.edge_index, record.te_rad, facts, base_averages),
+        speed_range_hz=_speed_range_hz(record, facts.pinion_pulses_per_rev, f_r1),
     )

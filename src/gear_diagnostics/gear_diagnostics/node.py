@@ -26,7 +26,13 @@ Services (std_srvs/Trigger, private to the node):
 
 Parameters:
     window_hunting_periods (int): window length in hunting periods (3..3000, default 10: 30
-        pinion revolutions, 1 s at 30 Hz for 16/24).
+        pinion revolutions, 1 s at 30 Hz for 16/24). Windows are pinion revolutions (TE
+        samples, one per pinion edge), never seconds: in a run-up a window of 30 revolutions
+        lasts 3 s at 10 Hz and 0.6 s at 50 Hz, and the spectrum, sidebands, TSA and faulty
+        tooth of each are in the angle domain, valid while the speed changes. Its speed is
+        checked against the rig config's speed_profile at the revolutions it covers; its Hz
+        values are at its mean speed (status values ``pinion_speed_min_hz`` /
+        ``pinion_speed_max_hz`` give the range).
     hop_hunting_periods (int): hop between window starts (0 = window length, no overlap).
     spectrum_max_harmonic (float): highest mesh harmonic published in te_spectrum (1..100, 12).
 """
@@ -83,6 +89,9 @@ def status_values(analysis: Analysis, window_samples: int) -> dict[str, str]:
     result['sideband_counts'] = {k: v['count'] for k, v in result['sidebands'].items()}
     result['first_edge_index'] = analysis.first_edge_index
     result['window_samples'] = window_samples
+    # a window is whole pinion revolutions, not seconds: at a varying speed its Hz values are
+    # at its mean speed, and these say over which speeds it was measured
+    result['pinion_speed_min_hz'], result['pinion_speed_max_hz'] = analysis.speed_range_hz
     return dict(codecs.values_to_pairs(result))
 
 

@@ -29,6 +29,16 @@ def pyplot() -> Any:
     return plt
 
 
+def _frequency_label(analysis: Analysis) -> str:
+    """'frequency (Hz)', or at a varying speed what the Hz axis means (the mean speed)."""
+    if not analysis.speed_varies:
+        return 'frequency (Hz)'
+    low, high = analysis.speed_range_hz
+    return (f'frequency (Hz) at the mean pinion speed {analysis.pinion_rotation_hz:.4g} Hz '
+            f'(the record ran {low:.4g}..{high:.4g} Hz: order = Hz / '
+            f'{analysis.pinion_rotation_hz:.4g})')
+
+
 def plot_spectrum(
     analysis: Analysis, path: str | Path, harmonic_range: tuple[float, float] = (0.0, 10.5)
 ) -> Path:
@@ -54,7 +64,7 @@ def plot_spectrum(
             hz = orders * f_r1
             inside = (hz >= harmonic_range[0] * fm) & (hz <= harmonic_range[1] * fm)
             ax.plot(hz[inside], amp[inside], 'o', mfc='none', color='tab:blue', ms=4)
-    ax.set_xlabel('frequency (Hz)')
+    ax.set_xlabel(_frequency_label(analysis))
     ax.set_ylabel('normalised amplitude')
     ax.set_title(f'TE spectrum (Blackman, {analysis.record_revs:g} pinion rev.), verdict: '
                  f'{analysis.verdict}')
@@ -122,7 +132,7 @@ def plot_overlay(
         fm = analysis.mesh_frequency_hz
         keep = (freq >= harmonic_range[0] * fm) & (freq <= harmonic_range[1] * fm)
         ax.plot(freq[keep], analysis.spectrum.normalised[keep], style, lw=0.7, label=label)
-    ax.set_xlabel('frequency (Hz)')
+    ax.set_xlabel(_frequency_label(first) if first.speed_varies else _frequency_label(second))
     ax.set_ylabel('normalised amplitude')
     ax.legend()
     fig.tight_layout()

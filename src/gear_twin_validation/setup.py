@@ -28,5 +28,10 @@ setup(
         'gear_diagnostics.commands': [
             'validation = gear_twin_validation.sweep_commands',
         ],
+        # `gear-twin-sim calibrate` reads bags (gear_encoders, gear_diagnostics), which the
+        # simulator may not import: it joins gear-twin-sim's CLI through this group.
+        'gear_twin_sim.commands': [
+            'calibrate = gear_twin_validation.calibrate_commands',
+        ],
     },
 )

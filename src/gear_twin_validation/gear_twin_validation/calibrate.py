@@ -1,0 +1,528 @@
+"""Model updating: fit named rig parameters to the TE features of measured bags.
+
+The search (docs/calibration.md):
+
+1. every bag gives its features (`calibrate_features`): H1..H10 at constant speed, order
+   tracks and resonances in a run-up;
+2. the frequency-domain surrogate (`gear_twin_sim.calibration.surrogate`) predicts them for a
+   parameter set; residuals are log(predicted / measured) divided by a measurement scatter
+   (amplitudes 10 %, resonance frequencies 1 %, damping ratios 15 %);
+3. a bounded least-squares search (``scipy.optimize.least_squares``) in the logarithm of the
+   parameters;
+4. the time-domain model (one short simulation per measured operating point, the run-up's
+   profile in full) is run at the estimate and its features replace the surrogate's bias: the
+   search is repeated with the surrogate corrected by (full - surrogate) at the last estimate,
+   and the last full-model run is the check reported as the residual ``after``.
+
+The 95 % intervals come from the Jacobian at the solution, J^T J scaled by the residual
+variance; the correlation matrix names the parameters TE cannot tell apart.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gear_twin_validation.calibrate_features import (
+    HARMONIC_COUNT,
+    HARMONIC_FLOOR,
+    BagFeatures,
+    CalibrationError,
+    bag_features,
+    check_same_pair,
+    te_harmonics_um,
+)
+
+SIGMA_AMPLITUDE = 0.10   # log scatter of a measured harmonic amplitude
+SIGMA_FREQUENCY = 0.01   # log scatter of a resonance frequency
+SIGMA_DAMPING = 0.15     # log scatter of a half-power damping ratio
+TRACK_FLOOR = 0.05       # order-track points below this fraction of their track's peak: out
+PEAK_SEARCH = 0.25       # a predicted resonance is looked for within +-25 % of a measured one
+CHECK_SETTLE_S = 0.1
+CHECK_HUNTING_PERIODS = 2
+CORRELATED = 0.9         # |correlation| above which two parameters are not told apart
+BOUND_TOLERANCE = 1e-3   # relative distance to a bound reported as at_bound
+
+
+@dataclass(frozen=True)
+class FreeParameter:
+    """A parameter to estimate with its search interval."""
+
+    name: str
+    lo: float
+    hi: float
+
+
+def parse_free(text: str) -> FreeParameter:
+    """Parse ``NAME`` or ``NAME=LO:HI`` (``--free``).
+
+    Raises:
+        CalibrationError: unknown name, bad numbers or an empty interval.
+    """
+    from gear_twin_sim.calibration.parameters import PARAMETERS
+
+    name, sep, bounds = text.partition('=')
+    name = name.strip()
+    if name not in PARAMETERS:
+        raise CalibrationError(f'--free {text}: unknown parameter {name!r}; known: '
+                               f'{", ".join(PARAMETERS)}')
+    lo, hi = PARAMETERS[name].default_bounds
+    if sep:
+        a, colon, b = bounds.partition(':')
+        try:
+            lo, hi = float(a), float(b)
+        except ValueError:
+            raise CalibrationError(f'--free {text}: expected NAME=LO:HI with numbers') from None
+        if not colon:
+            raise CalibrationError(f'--free {text}: expected NAME=LO:HI')
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise CalibrationError(f'--free {text}: need 0 < LO < HI, got {lo:g}:{hi:g}')
+    if name == 'modal_damping' and hi >= 1.0:
+        raise CalibrationError(f'--free {text}: modal_damping must stay below 1')
+    return FreeParameter(name, lo, hi)
+
+
+@dataclass
+class Item:
+    """One scalar feature: where it comes from and its measured value."""
+
+    bag: int
+    kind: str          # 'harmonic', 'track', 'resonance_frequency', 'resonance_damping'
+    label: str
+    measured: float
+    sigma: float
+    weight: float = 1.0
+    harmonic: int = 0  # k (1-based) for harmonics and tracks
+    window: int = -1   # track window
+    resonance: int = -1
+
+
+def feature_items(features: Sequence[BagFeatures]) -> list[Item]:
+    """The scalar features of the bags that enter the fit (floors applied)."""
+    items: list[Item] = []
+    for b, f in enumerate(features):
+        if f.kind == 'constant':
+            h1 = float(f.harmonics_um[0]) if f.harmonics_um.size else 0.0
+            for k, value in enumerate(f.harmonics_um, start=1):
+                if value > max(HARMONIC_FLOOR * h1, 1e-4):
+                    items.append(Item(b, 'harmonic', f'bag{b} H{k}', float(value),
+                                      SIGMA_AMPLITUDE, harmonic=k))
+            continue
+        track_items = []
+        for k in range(f.track_um.shape[1]):
+            track = f.track_um[:, k]
+            peak = float(np.max(track)) if track.size else 0.0
+            for w, value in enumerate(track):
+                if peak > 0 and value > TRACK_FLOOR * peak and value > 1e-4:
+                    track_items.append(Item(b, 'track', f'bag{b} track H{k + 1} w{w}',
+                                            float(value), SIGMA_AMPLITUDE, harmonic=k + 1,
+                                            window=w))
+        weight = math.sqrt(HARMONIC_COUNT / len(track_items)) if track_items else 1.0
+        for item in track_items:
+            item.weight = weight
+        items += track_items
+        for r, res in enumerate(f.resonances):
+            items.append(Item(b, 'resonance_frequency', f'bag{b} resonance {r} Hz',
+                              float(res['frequency_hz']), SIGMA_FREQUENCY, resonance=r))
+            zeta = res.get('damping_ratio')
+            if zeta is not None and math.isfinite(zeta) and zeta > 0:
+                items.append(Item(b, 'resonance_damping', f'bag{b} resonance {r} zeta',
+                                  float(zeta), SIGMA_DAMPING, resonance=r))
+    if not items:
+        raise CalibrationError('the bags give no TE feature to fit')
+    return items
+
+
+def _nearest_peak(peaks: Sequence[Mapping[str, Any]], frequency_hz: float
+                  ) -> Mapping[str, Any] | None:
+    near = [p for p in peaks if abs(p['frequency_hz'] / frequency_hz - 1.0) <= PEAK_SEARCH]
+    return min(near, key=lambda p: abs(p['frequency_hz'] - frequency_hz)) if near else None
+
+
+class Problem:
+    """The fit: bags' features, the surrogate and the free parameters.
+
+    Args:
+        features: the bags' features.
+        base_doc: the rig document the fit starts from.
+        mesh: the gear pair's mesh model.
+        free: the parameters to estimate.
+    """
+
+    def __init__(self, features: Sequence[BagFeatures], base_doc: Mapping[str, Any],
+                 mesh: Any, free: Sequence[FreeParameter]) -> None:
+        from gear_twin_sim.calibration.parameters import nominal_values
+        from gear_twin_sim.calibration.surrogate import TeSurrogate
+
+        self.features = list(features)
+        self.items = feature_items(self.features)
+        self.free = list(free)
+        self.surrogate = TeSurrogate(base_doc, mesh)
+        self.base_doc = dict(base_doc)
+        self.nominal = nominal_values(base_doc, [p.name for p in free])
+        self.correction = np.zeros(len(self.items))
+        self.measured = np.array([i.measured for i in self.items])
+        self.sigma = np.array([i.sigma for i in self.items])
+        self.weight = np.array([i.weight for i in self.items])
+
+    def values(self, x: np.ndarray) -> dict[str, float]:
+        """Parameter values of the search variable x (log of the values)."""
+        return {p.name: float(math.exp(v)) for p, v in zip(self.free, x, strict=True)}
+
+    def predict(self, values: Mapping[str, float]) -> np.ndarray:
+        """Surrogate prediction of every item (NaN where no peak is predicted)."""
+        s = self.surrogate
+        out = np.full(len(self.items), np.nan)
+        responses = {}
+        peaks: dict[int, list] = {}
+        for b, f in enumerate(self.features):
+            responses[b] = s.at_load(values, f.pinion_torque_nm)
+        for n, item in enumerate(self.items):
+            f = self.features[item.bag]
+            lr = responses[item.bag]
+            if item.kind == 'harmonic':
+                out[n] = lr.harmonics_um(f.pinion_speed_hz, s.pinion_teeth)[item.harmonic - 1]
+            elif item.kind == 'track':
+                speed = float(f.track_speed_hz[item.window])
+                out[n] = lr.harmonics_um(speed, s.pinion_teeth)[item.harmonic - 1]
+            else:
+                if item.bag not in peaks:
+                    lo = float(np.min(f.track_speed_hz)) * s.pinion_teeth
+                    hi = float(np.max(f.track_speed_hz)) * s.pinion_teeth * HARMONIC_COUNT
+                    peaks[item.bag] = lr.peaks(0.5 * lo, 1.5 * hi)
+                peak = _nearest_peak(peaks[item.bag],
+                                     f.resonances[item.resonance]['frequency_hz'])
+                if peak is not None:
+                    key = 'frequency_hz' if item.kind == 'resonance_frequency' \
+                        else 'damping_ratio'
+                    value = peak.get(key)
+                    out[n] = np.nan if value is None else float(value)
+        return out
+
+    def residuals_of(self, predicted: np.ndarray, correction: np.ndarray | None = None
+                     ) -> np.ndarray:
+        """Weighted log residuals; a missing prediction counts as a 25 % miss."""
+        corr = self.correction if correction is None else correction
+        with np.errstate(divide='ignore', invalid='ignore'):
+            r = np.log(predicted / self.measured) + corr
+        r = np.where(np.isfinite(r), r, math.log(1.0 + PEAK_SEARCH))
+        return r / self.sigma * self.weight
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """Residual vector of the search variable."""
+        return self.residuals_of(self.predict(self.values(x)))
+
+    def fit(self, x0: np.ndarray) -> Any:
+        """Bounded least squares from x0 (log values)."""
+        from scipy.optimize import least_squares
+
+        lo = np.log([p.lo for p in self.free])
+        hi = np.log([p.hi for p in self.free])
+        x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+        return least_squares(self.residuals, x0, bounds=(lo, hi), diff_step=1e-3,
+                             x_scale=1.0, xtol=1e-6, ftol=1e-8, max_nfev=200)
+
+
+# ---- full time-domain model ------------------------------------------------------------------
+
+def simulate_features(rig_text: str, gear_file: str, pinion_torque_nm: float,
+                      pinion_speed_hz: float, profile: Sequence[Sequence[float]],
+                      duration_s: float) -> dict[str, Any]:
+    """Simulate one operating point with a rig (TOML text) and return its features.
+
+    A top-level function of plain values (a Dask task). Constant speed: H1..H10 of a short
+    record; a profile: the order tracks and resonances of the whole profile.
+    """
+    from gear_encoders.reconstruct import reconstruct
+    from gear_twin_sim.scenario import OperatingPoint, Scenario
+    from gear_twin_sim.simulation import Simulation, simulation_config
+
+    with tempfile.TemporaryDirectory() as tmp:
+        rig_path = Path(tmp) / 'rig.toml'
+        rig_path.write_text(rig_text)
+        point = OperatingPoint(pinion_speed_hz=pinion_speed_hz, load_stage=None,
+                               pinion_torque_nm=pinion_torque_nm,
+                               speed_profile=tuple(tuple(p) for p in profile))
+        sim = Simulation(simulation_config(Scenario(operating_point=point,
+                                                    gear_pair_file=gear_file,
+                                                    rig_file=str(rig_path))))
+        config = sim.rig_config()
+        pinion, gear = [], []
+        steps = max(1, math.ceil(duration_s / 0.05))
+        for i in range(steps):
+            chunk = sim.advance(min(0.05, duration_s - i * 0.05))
+            pinion.append(chunk.edges['pinion'])
+            gear.append(chunk.edges['gear'])
+    te = reconstruct(pinion, gear, config)
+    if not profile:
+        h = te_harmonics_um(te.te_rad, te.edge_index, te.time_s, config, CHECK_SETTLE_S)
+        return {'harmonics_um': h.tolist()}
+    from gear_diagnostics.orders import order_analysis
+
+    oa = order_analysis(te.te_rad, te.edge_index, te.time_s, config)
+    return {'track_speed_hz': np.asarray(oa.speed_hz).tolist(),
+            'track_um': np.asarray(oa.amplitude_um).tolist(),
+            'resonances': [{'frequency_hz': r['frequency_hz'],
+                            'damping_ratio': r.get('damping_ratio')} for r in oa.resonances]}
+
+
+def _check_duration(f: BagFeatures) -> float:
+    if f.kind == 'constant':
+        from gear_twin_validation.calibrate_features import HUNTING_REVS
+
+        return CHECK_SETTLE_S + (CHECK_HUNTING_PERIODS * HUNTING_REVS + 0.05) / f.pinion_speed_hz
+    return float(f.duration_s) + 0.01
+
+
+def full_model_features(problem: Problem, values: Mapping[str, float], gear_file: str,
+                        mapper: Callable[..., list[Any]]) -> list[dict[str, Any]]:
+    """Features of the time-domain model at ``values`` for every bag's operating point."""
+    from gear_twin_sim.calibration.parameters import apply_parameters, rig_toml
+
+    text = rig_toml(apply_parameters(problem.base_doc, values))
+    jobs = []
+    for f in problem.features:
+        assert f.config is not None
+        profile = [list(p) for p in (getattr(f.config.operating_point, 'speed_profile', ())
+                                     or ())]
+        jobs.append((text, gear_file, f.pinion_torque_nm, f.pinion_speed_hz, profile,
+                     _check_duration(f)))
+    return mapper(simulate_features, jobs)
+
+
+def full_model_items(problem: Problem, sims: Sequence[Mapping[str, Any]]) -> np.ndarray:
+    """The items' values in the time-domain model's features (NaN where it has none)."""
+    out = np.full(len(problem.items), np.nan)
+    for n, item in enumerate(problem.items):
+        sim = sims[item.bag]
+        f = problem.features[item.bag]
+        if item.kind == 'harmonic':
+            out[n] = sim['harmonics_um'][item.harmonic - 1]
+        elif item.kind == 'track':
+            speed = np.asarray(sim['track_speed_hz'])
+            track = np.asarray(sim['track_um'])[:, item.harmonic - 1]
+            order = np.argsort(speed)
+            out[n] = float(np.interp(f.track_speed_hz[item.window], speed[order], track[order]))
+        else:
+            peak = _nearest_peak(sim['resonances'], f.resonances[item.resonance]['frequency_hz'])
+            if peak is not None:
+                key = 'frequency_hz' if item.kind == 'resonance_frequency' else 'damping_ratio'
+                value = peak.get(key)
+                out[n] = np.nan if value is None else float(value)
+    return out
+
+
+def local_mapper(fn: Callable[..., Any], jobs: Sequence[tuple]) -> list[Any]:
+    """Run the jobs one after another in this process."""
+    return [fn(*job) for job in jobs]
+
+
+def dask_mapper(address: str) -> Callable[[Callable[..., Any], Sequence[tuple]], list[Any]]:
+    """Run the jobs on a Dask scheduler (as ``gear-diagnostics sweep --scheduler``).
+
+    Raises:
+        CalibrationError: dask.distributed is missing or the scheduler cannot be reached.
+    """
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise CalibrationError('--scheduler needs dask.distributed installed') from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise CalibrationError(f'cannot reach the Dask scheduler {address}: {exc}') from None
+
+    def run(fn: Callable[..., Any], jobs: Sequence[tuple]) -> list[Any]:
+        futures = [client.submit(fn, *job, pure=False) for job in jobs]
+        return client.gather(futures)
+
+    return run
+
+
+# ---- report ----------------------------------------------------------------------------------
+
+def _interval_report(problem: Problem, result: Any) -> tuple[dict[str, Any], list[list[float]]]:
+    x = np.asarray(result.x)
+    jac = np.asarray(result.jac)
+    m, n = jac.shape
+    dof = max(m - n, 1)
+    s2 = float(2.0 * result.cost / dof)
+    try:
+        cov = np.linalg.pinv(jac.T @ jac) * s2
+    except np.linalg.LinAlgError:
+        cov = np.full((n, n), np.nan)
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid='ignore', divide='ignore'):
+        corr = cov / np.outer(sd, sd)
+    params = {}
+    for i, p in enumerate(problem.free):
+        value = math.exp(x[i])
+        at_bound = bool(abs(math.log(value / p.lo)) < BOUND_TOLERANCE
+                        or abs(math.log(p.hi / value)) < BOUND_TOLERANCE)
+        params[p.name] = {'value': value, 'lo': p.lo, 'hi': p.hi, 'at_bound': at_bound,
+                          'nominal': problem.nominal[p.name],
+                          'ci95': [math.exp(x[i] - 1.96 * sd[i]), math.exp(x[i] + 1.96 * sd[i])]}
+    corr_list = [[float(v) if math.isfinite(v) else None for v in row] for row in corr]
+    return params, corr_list
+
+
+def _residual_table(problem: Problem, before: np.ndarray, after: np.ndarray,
+                    surrogate_after: np.ndarray) -> list[dict[str, Any]]:
+    rows = []
+    for n, item in enumerate(problem.items):
+        def rel(v: float, m: float = item.measured) -> float | None:
+            return float(v / m - 1.0) if math.isfinite(v) else None
+        rows.append({'feature': item.label, 'kind': item.kind, 'measured': item.measured,
+                     'before': float(before[n]) if math.isfinite(before[n]) else None,
+                     'after': float(after[n]) if math.isfinite(after[n]) else None,
+                     'surrogate_after': float(surrogate_after[n])
+                     if math.isfinite(surrogate_after[n]) else None,
+                     'relative_before': rel(before[n]), 'relative_after': rel(after[n])})
+    return rows
+
+
+def _short(values: Mapping[str, float]) -> str:
+    return ', '.join(f'{k}={v:.4g}' for k, v in values.items())
+
+
+def _rms_log(problem: Problem, values: np.ndarray, kinds: tuple[str, ...]) -> float | None:
+    sel = np.array([i.kind in kinds for i in problem.items]) & np.isfinite(values)
+    if not sel.any():
+        return None
+    return float(np.sqrt(np.mean(np.log(values[sel] / problem.measured[sel]) ** 2)))
+
+
+def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str | None,
+              gear_file: str | None, out: str | Path, force: bool = False,
+              iterations: int = 2, mapper: Callable[..., list[Any]] = local_mapper,
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Fit the free parameters to the bags and write the calibrated rig file.
+
+    Args:
+        bags: measured bags (constant-speed runs and run-ups of one gear pair).
+        free: parameters to estimate with their bounds.
+        rig_file: rig to start from (packaged name or path; None: the packaged FZG rig).
+        gear_file: gear pair (packaged name or path; None: the packaged FZG C pair).
+        out: the rig file to write.
+        force: use bags diagnosed "fault" or inconsistent.
+        iterations: surrogate-correction passes with the time-domain model (0: surrogate only,
+            with no full-model check).
+        mapper: runs the full-model simulations (local, or Dask).
+        progress: called with a line of progress.
+
+    Returns:
+        The report (see docs/calibration.md).
+
+    Raises:
+        CalibrationError: refused bags, bad parameters, or a rig that cannot be built.
+    """
+    from gear_twin_sim.calibration.parameters import apply_parameters, rig_toml
+    from gear_twin_sim.errors import GearTwinSimError
+    from gear_twin_sim.gear_config import load_gear_config
+    from gear_twin_sim.mesh.model import MeshModel
+    from gear_twin_sim.scenario import DEFAULT_RIG, file_path
+    from gear_twin_sim.validation import load_rig
+
+    say = progress or (lambda _line: None)
+    start = time.perf_counter()
+    if not bags:
+        raise CalibrationError('give at least one bag')
+    if not free:
+        raise CalibrationError('give at least one --free parameter')
+    names = [p.name for p in free]
+    if len(set(names)) != len(names):
+        raise CalibrationError(f'a parameter is free twice: {names}')
+    features = [bag_features(b, force) for b in bags]
+    check_same_pair(features)
+    rig_name = rig_file or DEFAULT_RIG
+    gear_name = gear_file or 'fzg_c'
+    try:
+        rig = load_rig(rig_file)
+        gear_config = load_gear_config(str(file_path(gear_name)))
+    except (GearTwinSimError, ValueError, OSError) as exc:
+        raise CalibrationError(str(exc)) from None
+    pair = gear_config.pair
+    for f in features:
+        g = f.config.gear_pair
+        if (g.pinion_teeth, g.gear_teeth) != (pair.pinion_teeth, pair.gear_teeth):
+            raise CalibrationError(f'bag {f.path} is of a {g.pinion_teeth}/{g.gear_teeth} pair, '
+                                   f'the model of {pair.pinion_teeth}/{pair.gear_teeth} '
+                                   f'(--gear-config)')
+    mesh = MeshModel.from_config(gear_config)
+    problem = Problem(features, rig.source, mesh, free)
+    x0 = np.log([problem.nominal[p.name] for p in free])
+    say(f'{len(problem.items)} features from {len(features)} bags; fitting '
+        f'{", ".join(names)}')
+    surrogate_before = problem.predict(problem.values(x0))
+    full_before = np.full(len(problem.items), np.nan)
+    full_after = np.full(len(problem.items), np.nan)
+    history = []
+    x = x0
+    result = None
+    for it in range(iterations):
+        values = problem.values(x)
+        say(f'pass {it + 1}: time-domain model at {_short(values)}')
+        full = full_model_items(problem, full_model_features(problem, values, gear_name, mapper))
+        if it == 0:
+            full_before = full
+        with np.errstate(divide='ignore', invalid='ignore'):
+            corr = np.log(full / problem.predict(values))
+        problem.correction = np.where(np.isfinite(corr), corr, 0.0)
+        result = problem.fit(x)
+        x = np.asarray(result.x)
+        history.append({'pass': it + 1, 'values': problem.values(x), 'cost': float(result.cost)})
+    if result is None:
+        result = problem.fit(x0)
+        history.append({'pass': 0, 'values': problem.values(result.x),
+                        'cost': float(result.cost)})
+    else:
+        say(f'check: time-domain model at {_short(problem.values(x))}')
+        full_after = full_model_items(problem, full_model_features(
+            problem, problem.values(x), gear_name, mapper))
+    values = problem.values(np.asarray(result.x))
+    params, corr = _interval_report(problem, result)
+    surrogate_after = problem.predict(values)
+    before = full_before if np.isfinite(full_before).any() else surrogate_before
+    after = full_after if np.isfinite(full_after).any() else surrogate_after
+    doc = apply_parameters(rig.source, values)
+    header = (f'Calibrated by gear-twin-sim calibrate from {len(bags)} bags, starting from '
+              f'{rig_name}.\n' + '\n'.join(f'{k} = {v:.6g}' for k, v in values.items()))
+    out_path = Path(out)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    out_path.write_text(rig_toml(doc, header))
+    try:
+        load_rig(out_path)
+    except (GearTwinSimError, ValueError) as exc:
+        raise CalibrationError(f'the calibrated rig {out_path} does not load: {exc}') from None
+    pairs = [[a.name, b.name] for i, a in enumerate(free) for j, b in enumerate(free)
+             if i < j and corr[i][j] is not None and abs(corr[i][j]) > CORRELATED]
+    kinds = {'harmonics': ('harmonic',), 'tracks': ('track',),
+             'resonance_frequencies': ('resonance_frequency',),
+             'resonance_damping': ('resonance_damping',)}
+    return {
+        'parameters': params,
+        'correlation': {'names': names, 'matrix': corr,
+                        'not_separable': pairs, 'threshold': CORRELATED},
+        'rig_file': str(out_path),
+        'start_rig': rig_name,
+        'bags': [f.summary() for f in features],
+        'features': len(problem.items),
+        'residual_rms_log': {
+            name: {'before': _rms_log(problem, before, k), 'after': _rms_log(problem, after, k),
+                   'surrogate_after': _rms_log(problem, surrogate_after, k)}
+            for name, k in kinds.items()},
+        'residuals': _residual_table(problem, before, after, surrogate_after),
+        'before_is': 'time-domain model' if np.isfinite(full_before).any() else 'surrogate',
+        'after_is': 'time-domain model' if np.isfinite(full_after).any() else 'surrogate',
+        'passes': history,
+        'optimizer': {'status': int(result.status), 'message': str(result.message),
+                      'evaluations': int(result.nfev)},
+        'wall_s': time.perf_counter() - start,
+    }

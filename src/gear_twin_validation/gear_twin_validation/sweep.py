@@ -54,6 +54,8 @@ if TYPE_CHECKING:
     from gear_twin_sim.scenario import Scenario as TwinScenario
 
 SIMULATION_PACKAGES = ('gear_msgs_py', 'gear_twin_sim', 'gear_encoders')
+#: The packaged rig of every scenario unless one names another (gear_twin_sim's default).
+DEFAULT_RIG = 'fzg_rig'
 PIT_KINDS = ('none', 'paper')
 MEMBERS = ('pinion', 'gear')
 DONE_FILE = 'done.json'
@@ -97,6 +99,8 @@ class Scenario:
         seed: scenario seed (encoder imperfections).
         record_revs: pinion revolutions analysed (a multiple of the hunting period, >= 9).
         settle_revs: pinion revolutions simulated and discarded first.
+        rig_file: the rig structure, a packaged name (``fzg_rig``) or a TOML path; a path's
+            contents are part of the cache key (`scenario_key`).
     """
 
     load_stage: int = 7
@@ -109,6 +113,7 @@ class Scenario:
     seed: int = 0
     record_revs: int = 30
     settle_revs: int = 3
+    rig_file: str = DEFAULT_RIG
 
     def __post_init__(self) -> None:
         """Validate and normalise (a healthy scenario has no pit placement)."""
@@ -130,6 +135,9 @@ class Scenario:
                 f'got {self.record_revs!r}')
         if self.settle_revs < 0:
             raise SweepError(f'settle_revs must be >= 0, got {self.settle_revs!r}')
+        if not isinstance(self.rig_file, str) or not self.rig_file:
+            raise SweepError(f'rig_file must be a packaged rig name or a path, got '
+                             f'{self.rig_file!r}')
         imperfections = tuple(sorted((str(k), float(v))
                                      for k, v in dict(self.encoder_imperfections).items()))
         object.__setattr__(self, 'encoder_imperfections', imperfections)
@@ -180,7 +188,9 @@ class Scenario:
         pit = 'healthy' if self.healthy else (
             f'pit {self.pit_member} {self.pit_tooth} x{self.pit_scale:g}')
         imperf = ' imperf' if self.encoder_imperfections else ''
-        return f'stage {self.load_stage} {self.pinion_speed_hz:g} Hz {pit}{imperf} seed {self.seed}'
+        rig = '' if self.rig_file == DEFAULT_RIG else f' rig {Path(self.rig_file).stem}'
+        return (f'stage {self.load_stage} {self.pinion_speed_hz:g} Hz {pit}{imperf} seed '
+                f'{self.seed}{rig}')
 
 
 @functools.cache
@@ -205,9 +215,32 @@ def code_version() -> str:
 
 
 def scenario_key(scenario: Scenario, version: str) -> str:
-    """Content address of a scenario's results: hash of the scenario and the code version."""
-    text = json.dumps({'scenario': scenario.to_dict(), 'code': version}, sort_keys=True)
+    """Content address of a scenario's results: hash of the scenario and the code version.
+
+    A rig file given by path adds the hash of its contents (a packaged rig is part of the code
+    version), so an edited rig file is simulated again. The default rig adds nothing, so the
+    keys of default-rig scenarios do not depend on the field's existence.
+    """
+    data = scenario.to_dict()
+    if scenario.rig_file == DEFAULT_RIG:
+        del data['rig_file']
+    document: dict[str, Any] = {'scenario': data, 'code': version}
+    if scenario.rig_file != DEFAULT_RIG:
+        document['rig_sha256'] = _rig_digest(scenario.rig_file)
+    text = json.dumps(document, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _rig_digest(rig_file: str) -> str:
+    """Hash of a rig file's contents ('' for a packaged name: the code version covers it)."""
+    from gear_twin_sim.scenario import is_packaged
+
+    if is_packaged(rig_file):
+        return ''
+    try:
+        return hashlib.sha256(Path(rig_file).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise SweepError(f'cannot read rig file {rig_file}: {exc.strerror}') from None
 
 
 def scaled_pit(scenario: Scenario, config: RigConfig) -> Pit:
@@ -238,7 +271,7 @@ def scaled_pit(scenario: Scenario, config: RigConfig) -> Pit:
 def twin_scenario(scenario: Scenario) -> TwinScenario:
     """The simulator's scenario of a sweep scenario.
 
-    The FZG C pair in the FZG rig, 2500-line encoders with the scenario's imperfections, and
+    The FZG C pair in the scenario's rig, 2500-line encoders with the scenario's imperfections, and
     the scaled and placed pit as a pit fault.
     """
     from gear_msgs_py.rig_config import RigConfig
@@ -251,7 +284,7 @@ def twin_scenario(scenario: Scenario) -> TwinScenario:
     return TwinScenario(
         operating_point=OperatingPoint(pinion_speed_hz=scenario.pinion_speed_hz,
                                        load_stage=scenario.load_stage, seed=scenario.seed),
-        encoders=Encoders(spec, spec), faults=faults)
+        rig_file=scenario.rig_file, encoders=Encoders(spec, spec), faults=faults)
 
 
 def simulate_scenario(scenario: Scenario, cache_dir: str, version: str) -> dict[str, Any]:
@@ -622,8 +655,12 @@ def grid(
     seeds: Sequence[int] = (0,),
     record_revs: int = 30,
     settle_revs: int = 3,
+    rig_file: str = DEFAULT_RIG,
 ) -> list[Scenario]:
-    """The Cartesian product of the given values (healthy scenarios once, not per pit size)."""
+    """The Cartesian product of the given values (healthy scenarios once, not per pit size).
+
+    Every scenario is on ``rig_file``.
+    """
     out: list[Scenario] = []
     for stage in load_stages:
         for speed in speeds_hz:
@@ -634,7 +671,8 @@ def grid(
                                   for s in pit_scales] if pit != 'none' else [('pinion', 0, 1.0)]
                         for member, tooth, scale in places:
                             s = Scenario(stage, speed, pit, member, tooth, scale,
-                                         tuple(imperf.items()), seed, record_revs, settle_revs)
+                                         tuple(imperf.items()), seed, record_revs, settle_revs,
+                                         rig_file)
                             if s not in out:
                                 out.append(s)
     return out

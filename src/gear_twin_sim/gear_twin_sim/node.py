@@ -153,7 +153,8 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
         changes['pinion_speed_hz'] = float(values['speed_hz'])
     if 'speed_profile' in given:
         try:
-            profile = parse_speed_profile(str(values['speed_profile']), 'speed_profile')
+            profile = parse_speed_profile(str(values.get('speed_profile', '')),
+                                          'speed_profile')
         except ConfigError as exc:
             raise ScenarioError(str(exc)) from None
         if profile or 'speed_hz' not in given:

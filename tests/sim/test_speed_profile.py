@@ -1,0 +1,152 @@
+"""Speed profiles: the scenario field, its checks, the text form, the rig config and the motion."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from gear_msgs_py.errors import ConfigError
+from gear_msgs_py.rig_config import (
+    OperatingPoint,
+    RigConfig,
+    nominal_speed_range_hz,
+    parse_speed_profile,
+    profile_speed_hz,
+)
+from gear_twin_sim.cli import main as sim_main
+from gear_twin_sim.rigid_motion import RigidMotion
+from gear_twin_sim.scenario import (
+    ScenarioError,
+    healthy_scenario,
+    parse_scenario,
+    scenario_to_toml,
+    with_overrides,
+)
+
+
+def _scenario(profile: str):
+    return parse_scenario(f'[operating_point]\nload_stage = 7\nspeed_profile = {profile}\n',
+                          's.toml')
+
+
+def test_a_profile_sets_the_speed_at_t0_and_survives_the_toml_round_trip():
+    scenario = _scenario('[[0, 10], [5, 50]]')
+    op = scenario.operating_point
+    assert op.speed_profile == ((0.0, 10.0), (5.0, 50.0))
+    assert op.pinion_speed_hz == 10.0  # the file's (default 30 Hz) speed is replaced
+    again = parse_scenario(scenario_to_toml(scenario), 'again.toml')
+    assert again.operating_point == op
+    assert 'speed_profile' not in scenario_to_toml(healthy_scenario())
+
+
+@pytest.mark.parametrize(('profile', 'words'), [
+    ('[[0, 10], [5, 50], [4, 20]]', 'times must increase strictly'),
+    ('[[0, 10], [5, 50], [5, 20]]', 'times must increase strictly'),
+    ('[[1, 10], [5, 50]]', 'must start at t = 0'),
+    ('[[0, 10], [5, 150]]', 'must be in 0.5..100 Hz, got 150'),
+    ('[[0, 0.1], [5, 50]]', 'must be in 0.5..100 Hz'),
+    ('[[0, 10]]', 'at least 2 points'),
+    ('[[0, "fast"], [5, 50]]', 'must be a number'),
+    ('[[0, 10, 3], [5, 50]]', 'must be a pair'),
+    ('"0:10,5:50"', 'must be a list'),
+])
+def test_a_bad_profile_is_refused_naming_the_key_and_line(profile, words):
+    with pytest.raises(ScenarioError) as err:
+        _scenario(profile)
+    message = str(err.value)
+    assert message.startswith('s.toml: line 3: [operating_point] speed_profile')
+    assert words in message
+
+
+def test_scenario_check_reports_a_bad_profile_in_one_line(tmp_path, capsys):
+    path = tmp_path / 'run_up.toml'
+    path.write_text('[operating_point]\nspeed_profile = [[0, 10], [2, 50], [1, 60]]\n')
+    assert sim_main(['scenario', '--check', str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'times must increase strictly' in err
+    path.write_text('[operating_point]\nspeed_profile = [[0, 10], [5, 50]]\n')
+    assert sim_main(['scenario', '--check', str(path)]) == 0
+    assert 'speed_profile = [[0.0, 10.0], [5.0, 50.0]]' in capsys.readouterr().out
+
+
+def test_the_timer_check_uses_the_profiles_highest_speed():
+    # 100 counts between two edges at 100 Hz x 2500 lines needs a 25 MHz timer
+    text = ('[operating_point]\nspeed_profile = [[0, 10], [1, 100]]\n'
+            '[timer]\nfrequency_hz = 20e6\n')
+    with pytest.raises(ScenarioError, match='at 100 Hz x 2500 lines'):
+        parse_scenario(text, 's.toml')
+
+
+@pytest.mark.parametrize('text', ['0:10,x', '0:10,5', '0:10,5:50:3', '1:10,5:50', '0:10,5:500',
+                                  '0:10,0:20', 'fast'])
+def test_the_speed_profile_flag_refuses_bad_text_with_exit_2(text, tmp_path, capsys):
+    code = sim_main(['simulate', '--speed-profile', text, '--duration', '0.01',
+                     '--no-progress', '--out', str(tmp_path / 'r')])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and '--speed-profile' in err
+    assert not (tmp_path / 'r').exists()
+
+
+def test_the_text_form():
+    assert parse_speed_profile('0:10, 6:50') == ((0.0, 10.0), (6.0, 50.0))
+    assert parse_speed_profile('') == ()
+    with pytest.raises(ConfigError, match='speed_profile must be T:F pairs'):
+        parse_speed_profile('0-10')
+
+
+def test_the_node_parameter_is_checked_like_the_others():
+    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+
+    values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'speed_profile': '0:20,2:40'}
+    op = simulation_config(values).scenario.operating_point
+    assert op.speed_profile == ((0.0, 20.0), (2.0, 40.0)) and op.pinion_speed_hz == 20.0
+    with pytest.raises(ScenarioError, match='speed_profile times must increase'):
+        simulation_config({**values, 'speed_profile': '0:20,2:40,1:30'})
+    with pytest.raises(ScenarioError, match=r'0\.5\.\.100 Hz'):
+        simulation_config({**values, 'speed_profile': '0:20,2:400'})
+
+
+def test_the_rig_config_carries_the_profile_and_old_configs_decode_without_one():
+    profile = ((0.0, 10.0), (5.0, 50.0))
+    config = RigConfig.fzg_default(operating_point=OperatingPoint(10.0, 7, 183.35, profile))
+    back = RigConfig.from_json(config.to_json())
+    assert back.operating_point.speed_profile == profile
+    assert nominal_speed_range_hz(back.operating_point) == (10.0, 50.0)
+    plain = RigConfig.fzg_default()
+    assert 'speed_profile' not in plain.to_json()  # the wire form of before
+    assert RigConfig.from_json(plain.to_json()).operating_point.speed_profile == ()
+    assert nominal_speed_range_hz(plain.operating_point) == (30.0, 30.0)
+    # linear between the points, held at both ends
+    assert np.allclose(profile_speed_hz(profile, [-1.0, 0.0, 2.5, 5.0, 9.0]),
+                       [10.0, 10.0, 30.0, 50.0, 50.0])
+    with pytest.raises(ConfigError, match='must start at t = 0'):
+        OperatingPoint(10.0, 7, 183.35, ((1.0, 10.0), (5.0, 50.0)))
+
+
+def test_the_rigid_angle_is_the_integral_of_the_profile_and_its_inverse_the_time():
+    profile = ((0.0, 10.0), (0.3, 50.0), (0.5, 50.0), (0.9, 20.0))
+    motion = RigidMotion(profile, 10.0)
+
+    def omega(t: float) -> float:
+        return 2.0 * math.pi * float(np.interp(t, *zip(*profile, strict=True)))
+
+    times = np.array([0.0, 0.1, 0.3, 0.42, 0.5, 0.77, 0.9, 1.4])
+    exact = [quad(omega, 0.0, t, points=[0.3, 0.5, 0.9], limit=200)[0] for t in times]
+    assert np.allclose(motion.angle(times), exact, rtol=1e-12, atol=1e-12)
+    assert np.allclose(motion.speed(times), [omega(t) for t in times], rtol=1e-12)
+    assert np.allclose(motion.time_of_angle(motion.angle(times)), times, atol=1e-12)
+    # mean acceleration across the breakpoint at 0.3 s: the change of speed over the interval
+    assert motion.mean_accel(0.29, 0.31) == pytest.approx((omega(0.31) - omega(0.29)) / 0.02)
+    assert motion.accel(1.4) == 0.0  # held after the last point
+
+
+def test_a_speed_override_replaces_the_profile_and_a_profile_the_speed():
+    run_up = with_overrides(healthy_scenario(), speed_profile=((0, 10), (5, 50)))
+    assert run_up.operating_point.pinion_speed_hz == 10.0
+    steady = with_overrides(run_up, pinion_speed_hz=35.0)
+    assert steady.operating_point.speed_profile == ()
+    assert steady.operating_point.pinion_speed_hz == 35.0

@@ -115,6 +115,17 @@ def test_constant_speed_has_one_point_per_track_and_no_resonance():
                                rtol=1e-6)
 
 
+@pytest.mark.slow
+def test_constant_speed_figures_are_written(tmp_path):
+    from gear_diagnostics.order_plots import plot_orders
+
+    result = analyse(ramp_run(30.0, 30.0, 1.0, lambda f: sdof(f, F0, ZETA)))
+    written = plot_orders(result, tmp_path)
+    assert sorted(p.name for p in written) == ['campbell.png', 'frequency_map.png',
+                                               'order_map.png', 'order_tracks.png']
+    assert all(p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' for p in written)
+
+
 def test_windows_never_span_a_gap():
     te = ramp_run(30.0, 30.0, 1.0, lambda f: np.ones_like(f))  # 30 revolutions
     keep = (te.edge_index < 10 * N1) | (te.edge_index >= 12 * N1)  # 10 + 18 revolutions

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gear_diagnostics.orders import MODE_MIN_SHARE, mesh_coupled_modes
+from gear_diagnostics.orders import MIN_SPEED_SPAN, MODE_MIN_SHARE, mesh_coupled_modes
 from gear_diagnostics.plots import pyplot
 
 if TYPE_CHECKING:
@@ -27,6 +27,20 @@ def _save(fig: Any, plt: Any, path: str | Path) -> Path:
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+def _narrow(analysis: OrderAnalysis) -> bool:
+    """True when the speed hardly varies: the figures then use time as their axis."""
+    speed = analysis.speed_hz
+    return float(speed.max() - speed.min()) < MIN_SPEED_SPAN * float(speed.max())
+
+
+def _run_axis(analysis: OrderAnalysis) -> tuple[np.ndarray, str]:
+    """Pinion speed per window and its label, or the window times at (nearly) constant speed."""
+    if _narrow(analysis):
+        mean = float(np.mean(analysis.speed_hz))
+        return analysis.time_s, f'time (s), pinion speed {mean:.2f} Hz (constant)'
+    return analysis.speed_hz, 'pinion speed f1 (Hz)'
 
 
 def _log_um(values: np.ndarray) -> np.ndarray:
@@ -75,7 +89,7 @@ def plot_order_tracks(analysis: OrderAnalysis, path: str | Path) -> Path:
     """Amplitude of each mesh harmonic against pinion speed, resonance crossings marked."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 5))
-    speed = analysis.speed_hz
+    speed, label = _run_axis(analysis)
     order = np.argsort(speed, kind='stable')
     colours = plt.get_cmap('tab10')
     z1 = analysis.facts.pinion_teeth
@@ -85,7 +99,7 @@ def plot_order_tracks(analysis: OrderAnalysis, path: str | Path) -> Path:
     for res in analysis.resonances:
         for k in res['harmonics']:
             ax.axvline(res['frequency_hz'] / (k * z1), color=colours(k - 1), ls=':', lw=0.8)
-    ax.set_xlabel('pinion speed f1 (Hz)')
+    ax.set_xlabel(label)
     ax.set_ylabel('mesh harmonic amplitude (um, base circle)')
     ax.set_title(f'Order tracks ({analysis.window_revs} pinion rev. Blackman windows, '
                  f'{analysis.overlap:.0%} overlap); dotted: resonance crossings')
@@ -93,22 +107,26 @@ def plot_order_tracks(analysis: OrderAnalysis, path: str | Path) -> Path:
     return _save(fig, plt, path)
 
 
-def _speed_sorted(analysis: OrderAnalysis) -> tuple[np.ndarray, np.ndarray]:
-    """Window speeds and map rows sorted by speed (a coast-down reads as a run-up)."""
-    order = np.argsort(analysis.speed_hz, kind='stable')
-    return analysis.speed_hz[order], analysis.map_amplitude_um[order]
+def _speed_sorted(analysis: OrderAnalysis) -> tuple[np.ndarray, np.ndarray, str]:
+    """Window order by speed (a coast-down reads as a run-up), the sorted axis and its label.
+
+    At (nearly) constant speed the rows follow time instead.
+    """
+    rows, label = _run_axis(analysis)
+    order = np.argsort(rows, kind='stable')
+    return order, rows[order], label
 
 
 def plot_order_map(analysis: OrderAnalysis, path: str | Path) -> Path:
     """Speed x order map of the windows' Blackman spectra (log amplitude, um)."""
     plt = pyplot()
-    speed, amp = _speed_sorted(analysis)
+    order, rows, label = _speed_sorted(analysis)
     fig, ax = plt.subplots(figsize=(9, 5))
-    mesh = ax.pcolormesh(analysis.map_orders, speed, _log_um(amp), shading='nearest',
-                         cmap='magma')
+    mesh = ax.pcolormesh(analysis.map_orders, rows, _log_um(analysis.map_amplitude_um[order]),
+                         shading='nearest', cmap='magma')
     fig.colorbar(mesh, ax=ax, label='log10 amplitude (um)')
     ax.set_xlabel(f'pinion order (mesh harmonic k at k x {analysis.facts.pinion_teeth})')
-    ax.set_ylabel('pinion speed f1 (Hz)')
+    ax.set_ylabel(label)
     ax.set_title('Order map of the TE')
     return _save(fig, plt, path)
 
@@ -116,16 +134,17 @@ def plot_order_map(analysis: OrderAnalysis, path: str | Path) -> Path:
 def plot_frequency_map(analysis: OrderAnalysis, path: str | Path) -> Path:
     """Speed x frequency map of the same spectra: resonances stand as vertical bands."""
     plt = pyplot()
-    speed, amp = _speed_sorted(analysis)
+    order, rows, label = _speed_sorted(analysis)
     fig, ax = plt.subplots(figsize=(9, 5))
-    freq = np.outer(speed, analysis.map_orders)
-    rows = np.broadcast_to(speed[:, None], freq.shape)
-    mesh = ax.pcolormesh(freq, rows, _log_um(amp), shading='nearest', cmap='magma')
+    freq = np.outer(analysis.speed_hz[order], analysis.map_orders)
+    mesh = ax.pcolormesh(freq, np.broadcast_to(rows[:, None], freq.shape),
+                         _log_um(analysis.map_amplitude_um[order]), shading='nearest',
+                         cmap='magma')
     fig.colorbar(mesh, ax=ax, label='log10 amplitude (um)')
     for res in analysis.resonances:
         ax.axvline(res['frequency_hz'], color='cyan', ls='--', lw=0.8)
     ax.set_xlabel('frequency (Hz)')
-    ax.set_ylabel('pinion speed f1 (Hz)')
+    ax.set_ylabel(label)
     ax.set_title('Frequency map of the TE (dashed: detected resonances)')
     return _save(fig, plt, path)
 

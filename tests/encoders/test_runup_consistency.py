@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gear_encoders.consistency import LiveChecks, check_edges, check_te_stream
+from gear_encoders.consistency import LiveChecks, check_edges, check_mesh_order, check_te_stream
 from gear_encoders.speed_profile import SpeedSchedule
 from gear_msgs_py.messages import EdgeBatch
 from gear_msgs_py.rig_config import RigConfig
@@ -146,3 +146,22 @@ def test_live_checks_follow_the_profile_batch_by_batch(profile, speed_hz, speed_
             found |= set(checks(live.push(batch)))
     assert found <= {'pinion_speed', 'gear_speed'}  # never a contradiction of the rig
     assert ('pinion_speed' in found) == speed_off
+
+
+def test_a_harmonic_whose_phase_turns_through_a_resonance_keeps_its_mesh_order():
+    # in a run-up a harmonic crossing a resonance turns its phase by pi (the receptance's):
+    # over 150 revolutions that splits its line, and the strongest bin lies one bin (1/150
+    # order) beside 2 z1 = 32. A profile config accepts it; a steady config does not.
+    revs, n = 150, 150 * N
+    i = np.arange(n)
+    phase = np.pi * (1 + np.tanh((i - n / 2) / (n / 20))) / 2
+    te = 1e-5 * np.sin(2 * np.pi * 2 * Z1 * i / N + phase) + 3e-6 * np.sin(2 * np.pi * Z1 * i / N)
+    runup = check_mesh_order(config_with(RAMP), te)
+    assert runup.ok
+    assert abs(runup.measured['te_strongest_order'] - 2 * Z1) == pytest.approx(1 / revs)
+    assert checks(check_mesh_order(config_with((), 30.0), te)) == ['mesh_order']
+    # a wrong tooth count is still caught with the profile: z1 = 20 (20/30) puts 32 off 40
+    pair = dataclasses.replace(RigConfig.fzg_default().gear_pair, pinion_teeth=20,
+                               gear_teeth=30)
+    wrong = dataclasses.replace(config_with(RAMP), gear_pair=pair)
+    assert checks(check_mesh_order(wrong, te)) == ['mesh_order']

@@ -195,14 +195,22 @@ def _local_median(steps: np.ndarray, good: np.ndarray, fallback: float) -> np.nd
     padded = padded.reshape(blocks, block)
     empty = ~np.any(np.isfinite(padded), axis=1)
     padded[empty, 0] = fallback  # a block of dropouts only: the record's median
-    medians = np.nanmedian(padded, axis=1)
+    # the median of each row's finite values (NaN sort last): np.nanmedian goes through masked
+    # arrays, 1000 times slower on rows this short, and te_node checks every batch
+    ordered = np.sort(padded, axis=1)
+    count = np.isfinite(ordered).sum(axis=1)
+    low = np.take_along_axis(ordered, ((count - 1) // 2)[:, None], 1)[:, 0]
+    high = np.take_along_axis(ordered, (count // 2)[:, None], 1)[:, 0]
+    medians = 0.5 * (low + high)
     if blocks > 1 and steps.size - (blocks - 1) * block < block // 2:
         medians[-1] = medians[-2]  # a short last block: a few intervals make no median
     return np.repeat(medians, block)[:steps.size]
 
 
-def _intervals(ticks: np.ndarray, counter_bits: int
-               ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray] | None:
+Intervals = tuple[np.ndarray, float, np.ndarray, np.ndarray]
+
+
+def _intervals(ticks: np.ndarray, counter_bits: int) -> Intervals | None:
     """Unwrapped intervals, their median, the lines each spans and which count towards a rate.
 
     Each interval d counts round(d / m) lines, m the median of its block of
@@ -226,7 +234,8 @@ def _intervals(ticks: np.ndarray, counter_bits: int
     return steps, median, lines, usable
 
 
-def edge_rate(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> EdgeRate | None:
+def edge_rate(ticks: np.ndarray, counter_bits: int, timer_hz: float,
+              intervals: Intervals | None = None) -> EdgeRate | None:
     """Robust edge rate of one stream of latched counts.
 
     Args:
@@ -237,7 +246,7 @@ def edge_rate(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> EdgeRate
     Returns:
         The rate, or None when fewer than MIN_INTERVALS intervals are usable.
     """
-    intervals = _intervals(ticks, counter_bits)
+    intervals = intervals if intervals is not None else _intervals(ticks, counter_bits)
     if intervals is None:
         return None
     steps, median, lines, usable = intervals
@@ -328,7 +337,8 @@ class SpeedWindows:
 
 
 def speed_windows(ticks: np.ndarray, counter_bits: int, timer_hz: float, lines: int,
-                  first_index: int = 0) -> SpeedWindows | None:
+                  first_index: int = 0, intervals: Intervals | None = None
+                  ) -> SpeedWindows | None:
     """The speed along a stream, one revolution of lines per window (one window if shorter).
 
     The angle of each edge is its line count from the stream start (``first_index`` plus the
@@ -339,13 +349,13 @@ def speed_windows(ticks: np.ndarray, counter_bits: int, timer_hz: float, lines: 
     Returns:
         The windows, or None when the stream has too few edges for a rate.
     """
-    found = _intervals(ticks, counter_bits)
+    found = intervals if intervals is not None else _intervals(ticks, counter_bits)
     if found is None:
         return None
     steps, _, counted, usable = found
     at = float(first_index) + np.concatenate(([0.0], np.cumsum(counted)))
     window = np.floor((at[:-1] - at[0]) / max(int(lines), 1)).astype(np.int64)
-    window = np.unique(window, return_inverse=True)[1]
+    window = np.cumsum(np.diff(window, prepend=window[0]) != 0)  # non-decreasing: 0, 1, ...
     size = int(window.max()) + 1
     used_lines = np.bincount(window, counted * usable, size)
     used_ticks = np.bincount(window, steps * usable, size)
@@ -413,6 +423,7 @@ def check_edges(
     speed_tolerance: float = SPEED_TOLERANCE,
     ratio_tolerance: float = RATIO_TOLERANCE,
     first_index: Mapping[str, int] | None = None,
+    intervals: Mapping[str, Intervals | None] | None = None,
 ) -> Consistency:
     """Compare both edge streams with the configuration (see the module docstring).
 
@@ -433,6 +444,8 @@ def check_edges(
     steady record with a constant config is reported with its whole-record edge rate.
     ``first_index`` gives each stream's index of its first edge where the streams are bare
     counts or cut from a longer stream (default: the first batch's ``first_index``, or 0).
+    ``intervals`` passes each stream's intervals where the caller has them already
+    (``LiveChecks``), so they are not found twice.
     """
     pair = config.gear_pair
     z1, z2 = int(pair.pinion_teeth), int(pair.gear_teeth)
@@ -451,7 +464,9 @@ def check_edges(
     for shaft, stream in (('pinion', pinion), ('gear', gear)):
         ticks, widths = _ticks_of(stream)
         counter = min(widths | {bits})
-        rate = edge_rate(ticks, counter, timer_hz)
+        found_intervals = ((intervals or {}).get(shaft) if shaft in (intervals or {})
+                           else _intervals(ticks, counter))
+        rate = edge_rate(ticks, counter, timer_hz, found_intervals)
         rates[shaft] = rate
         mismatches += _counter_checks(config, shaft, widths, rate,
                                       slowest * per_pinion[shaft] * lines[shaft])
@@ -460,7 +475,7 @@ def check_edges(
         measured[f'{shaft}_speed_hz'] = rate.edges_per_s / lines[shaft]
         measured[f'{shaft}_edges_per_s'] = rate.edges_per_s
         start = (first_index or {}).get(shaft, _first_index(stream))
-        windows = speed_windows(ticks, counter, timer_hz, lines[shaft], start)
+        windows = speed_windows(ticks, counter, timer_hz, lines[shaft], start, found_intervals)
         if windows is not None:
             measured[f'{shaft}_speed_min_hz'] = float(windows.speed_hz.min())
             measured[f'{shaft}_speed_max_hz'] = float(windows.speed_hz.max())
@@ -534,13 +549,13 @@ class LiveChecks:
         streams = {batch.encoder: own, other_name: other}
         starts = {batch.encoder: batch.first_index + skips[0],
                   other_name: (recent[0].first_index if recent else 0) + skips[1]}
+        found = {name: _intervals(ticks, bits) for name, ticks in streams.items()}
         report = check_edges(self.config, streams['pinion'], streams['gear'],
-                             first_index=starts)
-        widths = check_edges(self.config, [batch] if batch.encoder == 'pinion' else [],
-                             [batch] if batch.encoder == 'gear' else [])
-        mismatches = [m for m in widths.mismatches if m.check == 'counter_bits']
+                             first_index=starts, intervals=found)
+        mismatches = _counter_checks(self.config, batch.encoder, {int(batch.counter_bits)},
+                                     None, 0.0)
         mismatches += report.mismatches
-        if _accelerating(own, bits, timer_hz) or _accelerating(other, bits, timer_hz):
+        if any(_accelerating(intervals, timer_hz) for intervals in found.values()):
             mismatches = [m for m in mismatches if m.check != 'edge_rate_ratio']
         return Consistency(tuple(mismatches), report.measured)
 
@@ -551,14 +566,20 @@ class LiveChecks:
 ACCELERATION_LIMIT = 0.02
 
 
-def _accelerating(ticks: np.ndarray, counter_bits: int, timer_hz: float) -> bool:
+def _accelerating(intervals: Intervals | None, timer_hz: float) -> bool:
     """True when the two halves of a window differ in edge rate by more than the limit."""
-    half = ticks.size // 2
-    first = edge_rate(ticks[:half + 1], counter_bits, timer_hz)
-    second = edge_rate(ticks[half:], counter_bits, timer_hz)
-    if first is None or second is None:
+    if intervals is None:
         return False
-    return _relative(second.edges_per_s, first.edges_per_s) > ACCELERATION_LIMIT
+    steps, _, lines, usable = intervals
+    half = steps.size // 2
+    rates = []
+    for part in (slice(None, half), slice(half, None)):
+        used = usable[part]
+        ticks = float(steps[part][used].sum())
+        if np.count_nonzero(used) < MIN_INTERVALS or ticks <= 0:
+            return False
+        rates.append(float(lines[part][used].sum()) * timer_hz / ticks)
+    return _relative(rates[1], rates[0]) > ACCELERATION_LIMIT
 
 
 def _common_span(a: np.ndarray, b: np.ndarray, counter_bits: int
@@ -643,6 +664,14 @@ MESH_MIN_REVS = 2.0
 MESH_MIN_PROMINENCE = 10.0
 
 
+#: Bins off m z1 the strongest line may lie when the config has a speed_profile: a harmonic
+#: that sweeps through a resonance in a run-up turns its phase by about pi across it (the
+#: receptance's phase), which splits its line in the whole-record angle spectrum so that the
+#: strongest bin may sit a bin or two beside m z1. A wrong tooth or line count moves the line
+#: by whole orders, far more than 3 bins (0.02 orders on a 150-revolution record).
+MESH_RUNUP_BINS = 3.0
+
+
 def strongest_order(te_rad: np.ndarray, samples_per_rev: int) -> tuple[float, float] | None:
     """Order (per configured pinion revolution) of the strongest TE line above 3x, and the bin.
 
@@ -680,7 +709,8 @@ def check_mesh_order(config: RigConfig, te_rad: np.ndarray) -> Consistency:
     The TE comes one sample per pinion edge, N1 per configured revolution, so with the right z1
     and N1 the strongest line of the spectrum in pinion orders sits at m z1 (within half a bin).
     This catches what the edge rates cannot: tooth counts changed in the same ratio (32/48
-    for 16/24) or both line counts halved with the speed doubled.
+    for 16/24) or both line counts halved with the speed doubled. With a speed_profile the
+    line may lie up to MESH_RUNUP_BINS bins off m z1.
 
     Returns:
         A 'mesh_order' mismatch naming the strongest order and z1, else none;
@@ -694,7 +724,8 @@ def check_mesh_order(config: RigConfig, te_rad: np.ndarray) -> Consistency:
     order, bin_orders = found
     measured = {'te_strongest_order': order}
     harmonic = max(1, round(order / z1))
-    if abs(order - harmonic * z1) <= 0.5 * bin_orders:
+    steady = SpeedSchedule.of(config.operating_point).is_constant
+    if abs(order - harmonic * z1) <= (0.5 if steady else MESH_RUNUP_BINS) * bin_orders:
         return Consistency((), measured)
     return Consistency((Mismatch(
         'mesh_order', order, float(z1), '1', 0.0,

@@ -76,6 +76,21 @@ def test_one_mode_is_found_with_its_frequency_damping_and_harmonics(f_start, f_e
     assert found['quality_factor'] == pytest.approx(1 / (2 * ZETA), rel=0.2)
 
 
+def test_a_run_up_then_coast_down_in_noise_is_one_resonance():
+    up = ramp_run(10.0, 50.0, 2.5, lambda f: sdof(f, F0, ZETA))
+    down = ramp_run(50.0, 10.0, 2.5, lambda f: sdof(f, F0, ZETA))
+    rng = np.random.default_rng(3)
+    te = TeBatch(np.concatenate([up.edge_index, down.edge_index + up.edge_index.size]),
+                 np.concatenate([up.time_s, down.time_s + up.time_s[-1] + 1 / (N1 * 50.0)]),
+                 np.concatenate([up.te_rad, down.te_rad]) + 3e-7 * rng.standard_normal(
+                     2 * up.te_rad.size))
+    result = analyse(te)
+    [found] = result.resonances
+    assert found['frequency_hz'] == pytest.approx(F0, rel=0.01)
+    assert found['damping_ratio'] == pytest.approx(ZETA, rel=0.2)
+    assert {2, 3, 4} <= set(found['harmonics']) <= SWEPT
+
+
 def test_tracks_follow_the_known_amplification():
     result = analyse(ramp_run(10.0, 50.0, 5.0, lambda f: sdof(f, F0, ZETA)))
     expected = A_K * RB1 * 1e6 * np.abs(sdof(result.frequency_hz, F0, ZETA))

@@ -40,8 +40,9 @@ MAP_MESH_ORDERS = 10.5
 CLUSTER_TOLERANCE = 0.03
 #: A resonance needs peaks in this many different harmonics.
 MIN_HARMONICS = 2
-#: A track peak must stand this many times above the window's noise floor.
-MIN_SNR = 5.0
+#: A track peak must stand this many times above the window's noise floor (median bin): its
+#: fall to the half-power level is then ~6 noise amplitudes, not a noise excursion.
+MIN_SNR = 20.0
 #: A record whose speed spans less than this relative range has no resolvable resonance.
 MIN_SPEED_SPAN = 0.05
 #: A peak beside a higher one needs a valley this deep (fraction of its amplitude) between.

@@ -116,7 +116,8 @@ def test_two_modes_are_two_resonances():
 
 def test_a_flat_response_in_noise_has_no_resonance():
     result = analyse(ramp_run(10.0, 50.0, 5.0, lambda f: np.ones_like(f), noise_rad=2e-6))
-    assert result.resonances == []
+    assert result.resonances == [] and result.peaks == []
+    assert any('no track has a half-power peak' in note for note in result.notes)
 
 
 def test_constant_speed_has_one_point_per_track_and_no_resonance():

@@ -292,6 +292,9 @@ def order_analysis(
     if peaks and not resonances:
         notes.append(f'no peak is shared by {MIN_HARMONICS} or more harmonics within '
                      f'{CLUSTER_TOLERANCE:.0%} in frequency: no resonance reported')
+    elif not peaks and not notes:
+        notes.append('no track has a half-power peak inside the swept range: no resonance '
+                     'reported')
     return OrderAnalysis(
         facts=facts, window_revs=window_revs, overlap=float(overlap), harmonics=harmonics,
         time_s=centre, speed_hz=speed, amplitude_um=amplitude, noise_um=noise,

@@ -178,12 +178,12 @@ def test_cli_prints_the_resonances_and_writes_the_figures(tmp_path, capsys):
     modes = [{'frequency_hz': 1190.0, 'mesh_strain_energy_share': 0.8}]
     bag = write_te_bag(tmp_path / 'run', ramp_run(10.0, 50.0, 5.0, lambda f: sdof(f, F0, ZETA)),
                        run_up_config(modes))
-    # --force: the whole-record mesh-order check may read H2 one bin off (H2 crosses the mode).
-    status = main(['orders', str(bag), '--json', '--force', '--plot', str(tmp_path / 'fig')])
+    status = main(['orders', str(bag), '--json', '--plot', str(tmp_path / 'fig')])
     out, err = capsys.readouterr()
     assert status == 0, err
     result = json.loads(out)
     assert {'resonances', 'tracks', 'speed_hz', 'time_s', 'model_modes', 'notes'} <= set(result)
+    assert result['consistency']['consistent']  # a run-up against its own speed_profile
     [found] = result['resonances']
     assert found['frequency_hz'] == pytest.approx(F0, rel=0.01)
     assert {'frequency_hz', 'damping_ratio', 'harmonics'} <= set(found)

@@ -214,13 +214,20 @@ def test_no_module_of_the_repository_imports_itself_through_others(imports) -> N
 
 
 def test_the_commands_of_higher_packages_arrive_through_entry_points() -> None:
-    """`gear-twin-sim graph` is gear_twin_bringup's, found without gear_twin_sim importing it."""
+    """`gear-twin-sim graph` is gear_twin_bringup's and `gear-twin-sim calibrate`
+    gear_twin_validation's (it reads TE through the encoders and diagnostics), found without
+    gear_twin_sim importing either."""
     from gear_twin_sim.cli import COMMANDS_GROUP, build_parser
 
     points = {p.name: p.value for p in entry_points(group=COMMANDS_GROUP)}
-    assert points == {'graph': 'gear_twin_bringup.graph_commands'}
-    graph = build_parser().parse_args(['graph', '--duration', '1'])
+    assert points == {'graph': 'gear_twin_bringup.graph_commands',
+                      'calibrate': 'gear_twin_validation.calibrate_commands'}
+    parser = build_parser()
+    graph = parser.parse_args(['graph', '--duration', '1'])
     assert graph.func.__module__ == 'gear_twin_bringup.graph_commands'
+    calibrate = parser.parse_args(['calibrate', 'some_bag', '--free', 'modal_damping',
+                                  '--out', 'rig.toml'])
+    assert calibrate.func.__module__ == 'gear_twin_validation.calibrate_commands'
 
 
 def test_a_command_module_that_fails_to_import_is_left_out_with_one_warning(monkeypatch, capsys):

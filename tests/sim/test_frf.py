@@ -95,3 +95,28 @@ def test_lightly_damped_peaks_sit_on_the_mesh_modes(rig_system: DynamicSystem) -
     body_f = np.array([p['frequency_hz'] for p in body])
     for fm in modes.frequency_hz[(modes.mesh_share > 0.05) & (modes.frequency_hz < 11000)]:
         assert np.abs(body_f / fm - 1.0).min() < 5e-3
+
+
+def test_frf_command_gives_peaks_and_the_static_limit(capsys) -> None:
+    import json
+
+    from gear_twin_sim.cli import main
+
+    assert main(['frf', '--json', '--fmin', '1', '--fmax', '10000', '--points', '600']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['load_stage'] == 7 and out['pinion_speed_hz'] == pytest.approx(30.0)
+    assert len(out['frequency_hz']) == len(out['amplification']) == 600
+    assert out['amplification'][0] == pytest.approx(1.0, abs=1e-3)  # 1 Hz: quasi-static
+    assert out['peaks'] and all(800 < p['frequency_hz'] < 10000 for p in out['peaks'])
+    for p in out['peaks']:
+        assert 0.0 <= p['mesh_strain_energy_share'] <= 1.0
+
+
+@pytest.mark.parametrize('argv', [['--points', '2'], ['--fmin', '500', '--fmax', '100'],
+                                  ['--speed-hz', '-1']])
+def test_frf_command_refuses_bad_input_in_one_line(argv: list[str], capsys) -> None:
+    from gear_twin_sim.cli import main
+
+    assert main(['frf', *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('gear-twin-sim frf: error:') and '\n' not in err

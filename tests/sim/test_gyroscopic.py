@@ -118,18 +118,32 @@ def test_gyroscopic_force_does_no_work() -> None:
     assert np.allclose(g, -g.T, rtol=0, atol=0)
 
 
-def test_beam_tilt_coupling_is_nelsons_coefficient() -> None:
-    # Nelson & McVaugh: G couples the planes with 2 rho I int N_r^T N_r (I_p = 2 I); its
-    # rotation block equals twice the rotary-inertia mass block of one plane.
-    beam = TimoshenkoBeam('b', 1, 2, 0.08, 0.04, 0.0, STEEL)
+def test_beam_gyroscopic_matrix_is_the_cylindrical_nelson_ross_matrix() -> None:
+    # ROSS ShaftElement.G() for a cylindrical element (conicity terms zero), DOF order
+    # [x, y, z, alpha, beta, theta] per node = {v, w, u, phi, psi, theta}:
+    # 2 rho I / (210 L (1 + Phi)^2) times g1 = 252, g2 = g3 = (21 - 105 Phi) L,
+    # g4 = g6 = (28 + 35 Phi + 70 Phi^2) L^2, g5 = (7 + 35 Phi - 35 Phi^2) L^2
+    beam = TimoshenkoBeam('b', 1, 2, 0.08, 0.04, 0.01, STEEL)
+    p, L = beam.shear_parameter, beam.length_m
+    g1, g2 = 252.0, (21 - 105 * p) * L
+    g4, g5 = (28 + 35 * p + 70 * p**2) * L**2, (7 + 35 * p - 35 * p**2) * L**2
+    g3, g6 = g2, g4
+    ross = np.array([
+        [0, g1, 0, -g2, 0, 0, 0, -g1, 0, -g3, 0, 0],
+        [-g1, 0, 0, 0, -g2, 0, g1, 0, 0, 0, -g3, 0],
+        [0] * 12,
+        [g2, 0, 0, 0, g4, 0, -g2, 0, 0, 0, -g5, 0],
+        [0, g2, 0, -g4, 0, 0, 0, -g2, 0, g5, 0, 0],
+        [0] * 12,
+        [0, -g1, 0, g2, 0, 0, 0, g1, 0, g3, 0, 0],
+        [g1, 0, 0, 0, g2, 0, -g1, 0, 0, 0, g3, 0],
+        [0] * 12,
+        [g3, 0, 0, 0, -g5, 0, -g3, 0, 0, 0, g6, 0],
+        [0, g3, 0, g5, 0, 0, 0, -g3, 0, -g6, 0, 0],
+        [0] * 12,
+    ]) * STEEL.density_kg_m3 * beam.second_moment_m4 * 2 / (210 * L * (1 + p) ** 2)
     g = beam.gyroscopic()
-    # the tilt-tilt gyroscopic term of node 1: G[phi1, psi1] = 2 rho I R_22 with
-    # R_22 = (2/15 + Phi/6 + Phi^2/3) L / (1 + Phi)^2
-    phi = beam.shear_parameter
-    r22 = (2 / 15 + phi / 6 + phi**2 / 3) * beam.length_m / (1 + phi) ** 2
-    expected = 2 * STEEL.density_kg_m3 * beam.second_moment_m4 * r22
-    assert g[PHI, PSI] == pytest.approx(expected, rel=1e-12)
-    assert g[PSI, PHI] == pytest.approx(-expected, rel=1e-12)
+    assert np.abs(g - ross).max() < 1e-12 * np.abs(ross).max()
 
 
 @pytest.fixture(scope='module')
@@ -200,3 +214,25 @@ def test_isolated_pinion_shaft_splits_about_two_percent_at_3000_rpm() -> None:
     change = f50 / rest[bending] - 1.0
     assert -0.03 < change[0] < -0.01 and 0.01 < change[1] < 0.03
     assert (f50[1] - f50[0]) / (f25[1] - f25[0]) == pytest.approx(2.0, rel=0.02)
+
+
+def test_modes_command_at_rest_is_unchanged_and_campbell_tracks_whirl(capsys) -> None:
+    import json
+
+    from gear_twin_sim.cli import main
+
+    assert main(['modes', '--json']) == 0
+    rest = json.loads(capsys.readouterr().out)
+    assert set(rest) == {'load_stage', 'pinion_torque_nm', 'modes'}
+    assert main(['modes', '--campbell', '0:50:3', '--json']) == 0
+    table = json.loads(capsys.readouterr().out)['campbell']
+    assert [row['pinion_speed_hz'] for row in table] == pytest.approx([0.0, 25.0, 50.0])
+    f0 = [m['frequency_hz'] for m in table[0]['modes']]
+    assert f0 == pytest.approx([m['frequency_hz'] for m in rest['modes']], rel=1e-6)
+    for i, mode in enumerate(table[2]['modes']):
+        if mode['whirl'] == 'forward':
+            assert mode['frequency_hz'] > table[1]['modes'][i]['frequency_hz'] > f0[i]
+        elif mode['whirl'] == 'backward':
+            assert mode['frequency_hz'] < table[1]['modes'][i]['frequency_hz'] < f0[i]
+    assert main(['modes', '--campbell', '0:50']) == 2
+    assert main(['modes', '--speed-hz', '500']) == 2

@@ -1,4 +1,4 @@
-"""Dynamics sub-commands of gear-twin-sim: `modes` (modal analysis) and `simulate` (bag run)."""
+"""Dynamics sub-commands of gear-twin-sim: `modes`, `frf` (TE amplification) and `simulate`."""
 
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ from gear_twin_sim.cli.scenario_commands import add_file_arguments, add_run_argu
 
 CHUNK_S = 0.01  # one edge batch per 10 ms of simulated time, as twin_sim_node publishes
 PROGRESS_MIN_S = 0.2
+MAX_CAMPBELL_SPEEDS = 200
+FRF_MAX_POINTS = 100_000
 
 
 @contextlib.contextmanager
@@ -33,13 +35,35 @@ def _removed_on_error(path: Path) -> Iterator[None]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add `modes` and `simulate` to `subparsers`."""
+    """Add `modes`, `frf` and `simulate` to `subparsers`."""
     modes = subparsers.add_parser(
         'modes', help='natural frequencies and modal strain-energy shares of the rig')
     add_file_arguments(modes)
     add_run_arguments(modes, speed=False, pit=False)
+    spin = modes.add_mutually_exclusive_group()
+    spin.add_argument('--speed-hz', type=float, nargs='+', default=None, metavar='F',
+                      dest='spin_speeds_hz',
+                      help='pinion speed(s), Hz: the damped gyroscopic modes at each speed, '
+                           'forward/backward whirl labelled (default: the undamped modes at '
+                           'rest)')
+    spin.add_argument('--campbell', metavar='LO:HI:N', default=None,
+                      help='N pinion speeds from LO to HI Hz (a Campbell table), e.g. 0:50:11')
     modes.add_argument('--json', action='store_true', help='print one JSON object')
     modes.set_defaults(func=run_modes)
+
+    frf = subparsers.add_parser(
+        'frf', help='dynamic amplification of TE at the encoders against frequency, peaks')
+    add_file_arguments(frf)
+    add_run_arguments(frf, speed=False, pit=False)
+    frf.add_argument('--speed-hz', type=float, default=None, metavar='F', dest='spin_speed_hz',
+                     help='pinion speed of the gyroscopic terms, Hz (default: the scenario\'s '
+                          'speed; with a speed profile the middle of its range)')
+    frf.add_argument('--fmin', type=float, default=50.0, help='lowest frequency, Hz (50)')
+    frf.add_argument('--fmax', type=float, default=10000.0, help='highest frequency, Hz (1e4)')
+    frf.add_argument('--points', type=int, default=2000,
+                     help='number of frequencies, log-spaced (2000)')
+    frf.add_argument('--json', action='store_true', help='print one JSON object')
+    frf.set_defaults(func=run_frf)
 
     sim = subparsers.add_parser(
         'simulate', help='run the dynamic model and write a bag (config, edges, true TE)')
@@ -58,17 +82,68 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sim.set_defaults(func=run_simulate)
 
 
-def run_modes(args: argparse.Namespace) -> int:
-    """Print the modes of the averaged system (ascending frequency)."""
-    from gear_twin_sim.dynamics.modal import modal_analysis
+def _system(args: argparse.Namespace):
+    """Return (resolved scenario, DynamicSystem) of a command line."""
     from gear_twin_sim.dynamics.system import DynamicSystem
     from gear_twin_sim.mesh.model import MeshModel
     from gear_twin_sim.scenario import resolve
 
     resolved = resolve(scenario_of(args))
+    torque = resolved.scenario.operating_point.torque_nm()
+    return resolved, DynamicSystem(resolved.rig, MeshModel.from_config(resolved.gear_config),
+                                   torque)
+
+
+def _speed(value: float, flag: str) -> float:
+    """Check a gyroscopic pinion speed (Hz): finite, 0..PINION_SPEED_RANGE_HZ's top."""
+    from gear_msgs_py.rig_config import PINION_SPEED_RANGE_HZ
+
+    top = PINION_SPEED_RANGE_HZ[1]
+    if not math.isfinite(value) or not 0.0 <= value <= top:
+        raise ValueError(f'{flag} must be a speed in 0..{top:g} Hz, got {value}')
+    return float(value)
+
+
+def campbell_speeds(args: argparse.Namespace) -> list[float] | None:
+    """Return the speeds of ``--speed-hz`` or ``--campbell LO:HI:N`` (None: neither).
+
+    Raises:
+        ValueError: a speed outside 0..100 Hz, or a malformed ``--campbell``.
+    """
+    if args.spin_speeds_hz is not None:
+        if len(args.spin_speeds_hz) > MAX_CAMPBELL_SPEEDS:
+            raise ValueError(f'--speed-hz takes at most {MAX_CAMPBELL_SPEEDS} speeds')
+        return [_speed(f, '--speed-hz') for f in args.spin_speeds_hz]
+    if args.campbell is None:
+        return None
+    import numpy as np
+
+    parts = args.campbell.split(':')
+    try:
+        lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
+        if len(parts) != 3:
+            raise IndexError
+    except (IndexError, ValueError):
+        raise ValueError(f'--campbell must be LO:HI:N (Hz, Hz, count), got {args.campbell!r}'
+                         ) from None
+    if not 1 <= count <= MAX_CAMPBELL_SPEEDS or (count > 1 and hi <= lo):
+        raise ValueError(f'--campbell needs HI > LO and N in 1..{MAX_CAMPBELL_SPEEDS}, '
+                         f'got {args.campbell!r}')
+    _speed(lo, '--campbell LO')
+    _speed(hi, '--campbell HI')
+    return [lo] if count == 1 else [float(f) for f in np.linspace(lo, hi, count)]
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """Print the modes of the averaged system (ascending frequency), or a Campbell table."""
+    from gear_twin_sim.dynamics.modal import modal_analysis
+
+    speeds = campbell_speeds(args)
+    resolved, system = _system(args)
     point = resolved.scenario.operating_point
     torque = point.torque_nm()
-    system = DynamicSystem(resolved.rig, MeshModel.from_config(resolved.gear_config), torque)
+    if speeds is not None:
+        return _print_campbell(args, system, point.load_stage, torque, speeds)
     modes = modal_analysis(system)
     listed = modes.to_list()
     if args.json:
@@ -81,6 +156,114 @@ def run_modes(args: argparse.Namespace) -> int:
         tops = ', '.join(f'{name} {share:.2f}' for name, share in top)
         print(f"{mode['frequency_hz']:10.1f} Hz  mesh {mode['mesh_strain_energy_share']:.3f}"
               f'  ({tops})')
+    return 0
+
+
+def _print_campbell(args: argparse.Namespace, system, load_stage: int, torque: float,
+                    speeds: list[float]) -> int:
+    """Print the damped gyroscopic modes at one speed, or a table over several speeds."""
+    from gear_twin_sim.dynamics.modal import spinning_modes
+
+    moments = system.mean_mesh_moments()
+    runs = [spinning_modes(system, f, mesh_moments=moments) for f in speeds]
+    head = {'load_stage': load_stage, 'pinion_torque_nm': torque,
+            'modal_damping': system.rig.modal_damping}
+    if args.json:
+        if len(runs) == 1:
+            print(json_output.dumps({**head, 'pinion_speed_hz': speeds[0],
+                                     'modes': runs[0].to_list()}))
+        else:
+            print(json_output.dumps({**head, 'campbell': [
+                {'pinion_speed_hz': f, 'modes': r.to_list()} for f, r in zip(speeds, runs,
+                                                                            strict=True)]}))
+        return 0
+    print(f'load stage {load_stage}, pinion torque {torque} N m, damped gyroscopic modes '
+          f'(frequency |lambda|/2 pi, Hz; F forward, B backward whirl; mesh share)')
+    print('   mode ' + ''.join(f'{f:>10.1f} Hz  ' for f in speeds))
+    for i in range(runs[0].frequency_hz.size):
+        cells = []
+        for run in runs:
+            tag = {'forward': 'F', 'backward': 'B', None: ' '}[run.whirl()[i]]
+            cells.append(f'{run.frequency_hz[i]:10.1f} {tag}{run.mesh_share[i]:4.2f}')
+        print(f'{i + 1:7d} ' + ''.join(cells))
+    return 0
+
+
+def frf_speed_hz(args: argparse.Namespace, point) -> float:
+    """Return the gyroscopic speed of `frf`: ``--speed-hz``, else the scenario's (mid-range)."""
+    if args.spin_speed_hz is not None:
+        return _speed(args.spin_speed_hz, '--speed-hz')
+    if point.speed_profile:
+        speeds = [f for _, f in point.speed_profile]
+        return 0.5 * (min(speeds) + max(speeds))
+    return float(point.pinion_speed_hz)
+
+
+def frf_result(system, speed_hz: float, frequencies_hz) -> dict[str, object]:
+    """Return the `frf` JSON object: the encoder-TE amplification curve and its peaks.
+
+    Each peak also names the mode that dominates the response there (largest
+    |r_j / (i w - lambda_j)| of the pole expansion): its frequency, eigenvalue damping ratio
+    and mesh strain-energy share.
+    """
+    import numpy as np
+
+    from gear_twin_sim.dynamics.frf import ENCODER, GEAR_BODY, frf_peaks, te_frf_model
+    from gear_twin_sim.dynamics.modal import spinning_modes
+
+    moments = system.mean_mesh_moments()
+    model = te_frf_model(system, None, moments)
+    h = model.response(frequencies_hz, speed_hz)
+    lam, residues = model.poles(speed_hz)
+    modes = spinning_modes(system, speed_hz, damping=model.damping, mesh_moments=moments)
+    mode_lam = 2.0 * np.pi * (-modes.damping_ratio * modes.frequency_hz
+                              + 1j * modes.damped_frequency_hz)
+    peaks = frf_peaks(frequencies_hz, np.abs(h[:, ENCODER]))
+    for peak in peaks:
+        s = 2j * np.pi * peak['frequency_hz']
+        j = int(np.argmax(np.abs(residues[ENCODER] / (s - lam))))
+        pole = lam[j] if lam[j].imag >= 0 else np.conj(lam[j])
+        i = int(np.argmin(np.abs(mode_lam - pole)))
+        peak.update({'mode_frequency_hz': float(modes.frequency_hz[i]),
+                     'mode_damping_ratio': float(modes.damping_ratio[i]),
+                     'mesh_strain_energy_share': float(modes.mesh_share[i]),
+                     'whirl': modes.whirl()[i]})
+    return {
+        'pinion_speed_hz': speed_hz,
+        'modal_damping': system.rig.modal_damping,
+        'output': 'encoder TE (theta3 + Z2/Z1 theta6) / quasi-static gear-body TE',
+        'frequency_hz': np.asarray(frequencies_hz, float).tolist(),
+        'amplification': np.abs(h[:, ENCODER]).tolist(),
+        'phase_rad': np.angle(h[:, ENCODER]).tolist(),
+        'gear_body_amplification': np.abs(h[:, GEAR_BODY]).tolist(),
+        'peaks': peaks,
+    }
+
+
+def run_frf(args: argparse.Namespace) -> int:
+    """Print the TE amplification of the averaged-mesh linearised model and its peaks."""
+    if not (math.isfinite(args.fmin) and math.isfinite(args.fmax)
+            and 0.0 < args.fmin < args.fmax):
+        raise ValueError(f'need 0 < --fmin < --fmax, got {args.fmin} and {args.fmax}')
+    if not 3 <= args.points <= FRF_MAX_POINTS:
+        raise ValueError(f'--points must be in 3..{FRF_MAX_POINTS}, got {args.points}')
+    import numpy as np
+
+    resolved, system = _system(args)
+    point = resolved.scenario.operating_point
+    speed = frf_speed_hz(args, point)
+    result = frf_result(system, speed, np.geomspace(args.fmin, args.fmax, args.points))
+    result = {'load_stage': point.load_stage, 'pinion_torque_nm': point.torque_nm(), **result}
+    if args.json:
+        print(json_output.dumps(result))
+        return 0
+    print(f"load stage {point.load_stage}, pinion torque {result['pinion_torque_nm']} N m, "
+          f'speed {speed:g} Hz: peaks of the encoder TE amplification')
+    for p in result['peaks']:
+        zeta = '   -  ' if p['damping_ratio'] is None else f"{p['damping_ratio']:6.3f}"
+        print(f"{p['frequency_hz']:10.1f} Hz  x{p['amplification']:6.2f}  zeta {zeta}  "
+              f"mode {p['mode_frequency_hz']:.1f} Hz, mesh share "
+              f"{p['mesh_strain_energy_share']:.3f}")
     return 0
 
 

@@ -28,6 +28,7 @@ same healthy run just before it, as a measured healthy reference would be.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import hashlib
@@ -63,6 +64,8 @@ TE_FILE = 'te.npz'
 CONFIG_FILE = 'config.json'
 BAG_DIR = 'run'
 CHUNK_S = 0.1
+#: Scenarios advanced together in one batched run (where gear_twin_sim offers it).
+BATCH_SIZE = 8
 # Encoder imperfections of the sensitivity study (docs/diagnostics.md "Robustness" values).
 RIG_IMPERFECTIONS = (('eccentricity_rad', 3e-4), ('graduation_error_rms_rad', 1e-5))
 #: Encoder presets of ``gear-diagnostics sweep --imperfections``: ideal disks, the sensitivity
@@ -290,8 +293,8 @@ def twin_scenario(scenario: Scenario) -> TwinScenario:
 def simulate_scenario(scenario: Scenario, cache_dir: str, version: str) -> dict[str, Any]:
     """Simulate one scenario into its cache folder (bag + reconstructed TE); reuse if done.
 
-    This is the unit of work of the process pool and of Dask: a top-level function of plain
-    values, deterministic, writing only its own folder.
+    This is the unit of work of the process pool and of Dask without batching: a top-level
+    function of plain values, deterministic, writing only its own folder.
 
     Args:
         scenario: what to simulate.
@@ -301,50 +304,112 @@ def simulate_scenario(scenario: Scenario, cache_dir: str, version: str) -> dict[
     Returns:
         The scenario's ``done.json`` object (key, timing, reused flag).
     """
-    from gear_encoders.reconstruct import reconstruct
-    from gear_msgs_py.bag import BagWriter, load_run
-    from gear_twin_sim.simulation import Simulation, simulation_config
+    return simulate_batch([scenario], cache_dir, version, batched=False)[0]
 
-    key = scenario_key(scenario, version)
-    folder = Path(cache_dir) / key
-    done = folder / DONE_FILE
-    if done.exists():
-        return {**json.loads(done.read_text()), 'reused': True}
-    folder.mkdir(parents=True, exist_ok=True)
-    for stale in (folder / BAG_DIR,):
-        if stale.exists():
-            _remove_tree(stale)
+
+def simulate_batch(scenarios: Sequence[Scenario], cache_dir: str, version: str,
+                   batched: bool = True) -> list[dict[str, Any]]:
+    """Simulate scenarios together into their cache folders; reuse the finished ones.
+
+    The unit of work of the process pool and of Dask with batching: the scenarios not yet in
+    the cache advance together in one `gear_twin_sim` batched run (``batched``; one
+    ``Simulation`` each otherwise), each writing its own folder exactly as `simulate_scenario`
+    does. The batch advances through every member's chunk ends (`_chunk_ends`), so each
+    member's requested times, and with them its steps, edges and TE, are those of its own
+    run.
+
+    Returns:
+        One ``done.json`` object per scenario, in the order given.
+    """
+    out: list[dict[str, Any] | None] = []
+    todo: list[tuple[int, Scenario, Path]] = []
+    for i, scenario in enumerate(scenarios):
+        folder = Path(cache_dir) / scenario_key(scenario, version)
+        cached = _cached(scenario, cache_dir, version)
+        out.append(cached)
+        if cached is not None:
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        if (folder / BAG_DIR).exists():
+            _remove_tree(folder / BAG_DIR)
+        todo.append((i, scenario, folder))
+    if todo:
+        for (i, _, _), record in zip(todo, _simulate_new([(s, f) for _, s, f in todo], version,
+                                                         batched), strict=True):
+            out[i] = {**record, 'reused': False}
+    return [r for r in out if r is not None]
+
+
+def _simulate_new(members: Sequence[tuple[Scenario, Path]], version: str,
+                  batched: bool) -> list[dict[str, Any]]:
+    """Simulate, record, reconstruct and mark done each (scenario, folder); one run for all."""
+    from gear_msgs_py.bag import BagWriter
+    from gear_twin_sim.simulation import simulation_config
+
     start = time.perf_counter()
-    simulation = Simulation(simulation_config(twin_scenario(scenario)))
-    config = simulation.rig_config()
-    # one extra pinion line interval so the last analysed revolution is complete
-    duration = (scenario.simulated_revs() + 0.01) / scenario.pinion_speed_hz
-    chunks = max(1, math.ceil(duration / CHUNK_S - 1e-9))
-    with BagWriter(folder / BAG_DIR) as bag:
-        bag.write_config(config, 0)
-        for i in range(chunks):
-            chunk = simulation.advance(min(CHUNK_S, duration - i * CHUNK_S))
-            t_ns = round(simulation.time_s * 1e9)
-            for batch in chunk.edges.values():
-                bag.write_edges(batch, t_ns)
-            bag.write_true_te(chunk.true_te, t_ns)
-    simulated = time.perf_counter() - start
+    configs = [simulation_config(twin_scenario(s)) for s, _ in members]
+    runs = _open_runs(configs, batched)
+    durations = [(s.simulated_revs() + 0.01) / s.pinion_speed_hz for s, _ in members]
+    ends = _chunk_ends(durations)
+    simulated_s = [0.0] * len(members)
+    with contextlib.ExitStack() as stack:
+        bags = [stack.enter_context(BagWriter(folder / BAG_DIR)) for _, folder in members]
+        for bag, config in zip(bags, runs.rig_configs(), strict=True):
+            bag.write_config(config, 0)
+        reached = 0.0
+        for end in ends:
+            chunks = runs.advance(end - reached)
+            reached = end
+            for m, (bag, chunk) in enumerate(zip(bags, chunks, strict=True)):
+                if end > durations[m] + 1e-12:
+                    continue  # past this member's run: its output is not recorded
+                simulated_s[m] = runs.time_s(m)
+                t_ns = round(simulated_s[m] * 1e9)
+                for batch in chunk.edges.values():
+                    bag.write_edges(batch, t_ns)
+                bag.write_true_te(chunk.true_te, t_ns)
+    share_s = (time.perf_counter() - start) / len(members)  # one member's share of the run
+    return [_finish(scenario, folder, version, simulated_s[m], share_s, start, len(members))
+            for m, (scenario, folder) in enumerate(members)]
+
+
+def _chunk_ends(durations: Sequence[float]) -> list[float]:
+    """Times a batch advances to: each member's CHUNK_S grid up to its duration, and its end.
+
+    A member alone advances by CHUNK_S and then by the remainder to its duration; the union
+    over the members keeps every member's own chunk ends, so each member sees the requested
+    end times of its own run (the solver's steps depend only on them).
+    """
+    ends: set[float] = set()
+    for duration in durations:
+        chunks = max(1, math.ceil(duration / CHUNK_S - 1e-9))
+        ends.update(min((i + 1) * CHUNK_S, duration) for i in range(chunks))
+    return sorted(ends)
+
+
+def _finish(scenario: Scenario, folder: Path, version: str, simulated_s: float,
+            share_s: float, start: float, batch_size: int) -> dict[str, Any]:
+    """Reconstruct the TE of a recorded scenario and write its ``done.json`` (last)."""
+    from gear_encoders.reconstruct import reconstruct
+    from gear_msgs_py.bag import load_run
+
     run = load_run(folder / BAG_DIR)
     te = reconstruct(run.edges['pinion'], run.edges['gear'], run.config).to_batch()
     np.savez(folder / TE_FILE, edge_index=te.edge_index, time_s=te.time_s, te_rad=te.te_rad)
     (folder / CONFIG_FILE).write_text(run.config.to_json())
     record = {
-        'key': key,
+        'key': folder.name,
         'scenario': scenario.to_dict(),
         'code_version': version,
-        'simulated_s': simulation.time_s,
+        'simulated_s': simulated_s,
         'wall_s': time.perf_counter() - start,
-        'real_time_factor': simulation.time_s / simulated if simulated > 0 else None,
+        'real_time_factor': simulated_s / share_s if share_s > 0 else None,
+        'batch_size': batch_size,
     }
     temporary = folder / (DONE_FILE + '.tmp')
     temporary.write_text(json.dumps(record, sort_keys=True))
-    os.replace(temporary, done)
-    return {**record, 'reused': False}
+    os.replace(temporary, folder / DONE_FILE)
+    return record
 
 
 def _remove_tree(path: Path) -> None:
@@ -537,34 +602,132 @@ def _with_counterparts(scenarios: Iterable[Scenario], baseline: bool) -> list[Sc
             if s not in todo:
                 todo.append(s)
     # longest first, so the pool does not end on one long straggler
-    return sorted(todo, key=lambda s: -s.simulated_revs() / s.pinion_speed_hz * (
-        1.0 if s.healthy else 2.5))
+    return sorted(todo, key=lambda s: -_cost(s))
 
 
-def _run_local(todo: Sequence[Scenario], cache_dir: str, version: str, workers: int,
-               progress: Callable[[dict[str, Any]], None]) -> list[dict[str, Any]]:
+def _cached(scenario: Scenario, cache_dir: str, version: str) -> dict[str, Any] | None:
+    """The ``done.json`` object of a scenario already in the cache (None: not finished)."""
+    done = Path(cache_dir) / scenario_key(scenario, version) / DONE_FILE
+    if not done.exists():
+        return None
+    return {**json.loads(done.read_text()), 'reused': True}
+
+
+def _cost(scenario: Scenario) -> float:
+    """Relative simulation cost: simulated seconds, a pitted one's steps 2.5 times dearer."""
+    return scenario.simulated_revs() / scenario.pinion_speed_hz * (
+        1.0 if scenario.healthy else 2.5)
+
+
+def batch_groups(todo: Sequence[Scenario], batch_size: int) -> list[tuple[Scenario, ...]]:
+    """Groups of at most ``batch_size`` scenarios to simulate together, dearest group first.
+
+    Members of a group share the rig (a batch advances systems of one size) and are as close
+    in duration as the grid allows (the batch advances to its longest member; shorter ones
+    ride along unrecorded), so scenarios are grouped in order of rig and duration.
+    """
+    if batch_size < 1:
+        raise SweepError(f'batch_size must be >= 1, got {batch_size!r}')
+    ordered = sorted(todo, key=lambda s: (s.rig_file,
+                                          -s.simulated_revs() / s.pinion_speed_hz, -_cost(s)))
+    groups: list[tuple[Scenario, ...]] = []
+    for scenario in ordered:
+        if (groups and len(groups[-1]) < batch_size
+                and groups[-1][0].rig_file == scenario.rig_file):
+            groups[-1] = (*groups[-1], scenario)
+        else:
+            groups.append((scenario,))
+    # dearest first, so the pool does not end on one long straggler
+    return sorted(groups, key=lambda g: -max(_cost(s) for s in g) * len(g))
+
+
+def batch_available() -> bool:
+    """True when gear_twin_sim offers the batched run (scenarios advanced together)."""
+    return _batch_class() is not None
+
+
+def _batch_class() -> Any:
+    try:
+        from gear_twin_sim.dynamics.batch import BatchSimulation
+    except ImportError:
+        return None
+    return BatchSimulation
+
+
+class _Separate:
+    """One `Simulation` per member, advanced in turn (the one-at-a-time run)."""
+
+    def __init__(self, configs: Sequence[Any]) -> None:
+        from gear_twin_sim.simulation import Simulation
+
+        self.simulations = [Simulation(c) for c in configs]
+
+    def rig_configs(self) -> list[RigConfig]:
+        return [sim.rig_config() for sim in self.simulations]
+
+    def advance(self, duration_s: float) -> list[Any]:
+        return [sim.advance(duration_s) for sim in self.simulations]
+
+    def time_s(self, member: int) -> float:
+        return self.simulations[member].time_s
+
+
+class _Batched(_Separate):
+    """The members advanced together by gear_twin_sim's batched run."""
+
+    def __init__(self, configs: Sequence[Any]) -> None:
+        self.batch = _batch_class()(list(configs))
+        self.simulations = list(self.batch.simulations)
+
+    def advance(self, duration_s: float) -> list[Any]:
+        return list(self.batch.advance(duration_s))
+
+
+def _open_runs(configs: Sequence[Any], batched: bool) -> _Separate:
+    """The runs of ``configs``: batched when asked for and available, else one each."""
+    if batched and len(configs) > 1 and batch_available():
+        return _Batched(configs)
+    return _Separate(configs)
+
+
+def _worker_init(threads: int) -> None:
+    """Pool worker set-up: compiled parallel loops share the cores with the other workers."""
+    with contextlib.suppress(ImportError, ValueError):
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _run_local(groups: Sequence[tuple[Scenario, ...]], cache_dir: str, version: str,
+               workers: int, batched: bool,
+               progress: Callable[[list[dict[str, Any]]], None]) -> list[dict[str, Any]]:
     """Simulate on a local process pool (spawned workers: no state shared with the caller)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    results: list[dict[str, Any]] = []
     if workers <= 1:
-        results = []
-        for s in todo:
-            results.append(simulate_scenario(s, cache_dir, version))
-            progress(results[-1])
+        for group in groups:
+            done = simulate_batch(group, cache_dir, version, batched)
+            results.extend(done)
+            progress(done)
         return results
     context = multiprocessing.get_context('spawn')
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = [pool.submit(simulate_scenario, s, cache_dir, version) for s in todo]
-        results = []
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    with ProcessPoolExecutor(max_workers=min(workers, len(groups)) or 1, mp_context=context,
+                             initializer=_worker_init, initargs=(threads,)) as pool:
+        futures = [pool.submit(simulate_batch, group, cache_dir, version, batched)
+                   for group in groups]
         for future in as_completed(futures):
-            results.append(future.result())
-            progress(results[-1])
+            done = future.result()
+            results.extend(done)
+            progress(done)
     return results
 
 
-def _run_dask(todo: Sequence[Scenario], cache_dir: str, version: str, scheduler: Any,
-              progress: Callable[[dict[str, Any]], None]) -> list[dict[str, Any]]:
+def _run_dask(groups: Sequence[tuple[Scenario, ...]], cache_dir: str, version: str,
+              scheduler: Any, batched: bool,
+              progress: Callable[[list[dict[str, Any]]], None]) -> list[dict[str, Any]]:
     """Simulate on a Dask cluster: ``scheduler`` is an address or a distributed.Client.
 
     The workers must see ``cache_dir`` (a shared file system) and have the packages installed.
@@ -573,12 +736,13 @@ def _run_dask(todo: Sequence[Scenario], cache_dir: str, version: str, scheduler:
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
-        futures = [client.submit(simulate_scenario, s, cache_dir, version, pure=False)
-                   for s in todo]
-        results = []
+        futures = [client.submit(simulate_batch, group, cache_dir, version, batched, pure=False)
+                   for group in groups]
+        results: list[dict[str, Any]] = []
         for future in as_completed(futures):
-            results.append(future.result())
-            progress(results[-1])
+            done = future.result()
+            results.extend(done)
+            progress(done)
     finally:
         if client is not scheduler:
             client.close()
@@ -593,8 +757,13 @@ def run_sweep(
     workers: int | None = None,
     scheduler: Any = None,
     show_progress: bool = True,
+    batch_size: int | None = None,
 ) -> SweepResult:
-    """Run a sweep: simulate (pool or Dask, cached), analyse, write ``sweep.csv``.
+    """Run a sweep: simulate (pool or Dask, cached, batched), analyse, write ``sweep.csv``.
+
+    Scenarios missing from the cache are simulated in groups of ``batch_size``
+    (`batch_groups`), each group advanced together in one process (`simulate_batch`); the
+    groups go to the pool's workers or to Dask.
 
     Args:
         scenarios: the grid, in the order of the table.
@@ -604,12 +773,14 @@ def run_sweep(
         workers: local pool size (None: the machine's cores; 1: in this process).
         scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
         show_progress: tqdm progress bar on stderr.
+        batch_size: scenarios per batched run (None: `BATCH_SIZE` where gear_twin_sim offers
+            the batched run, else 1; 1: one `Simulation` per scenario).
 
     Returns:
         The analysed records and the table path.
 
     Raises:
-        SweepError: empty grid or a failed scenario.
+        SweepError: empty grid, a bad batch size or a failed scenario.
     """
     if not scenarios:
         raise SweepError('the sweep has no scenarios')
@@ -617,21 +788,32 @@ def run_sweep(
     cache = str(Path(cache_dir).resolve())
     Path(cache).mkdir(parents=True, exist_ok=True)
     todo = _with_counterparts(scenarios, baseline)
+    if batch_size is None:
+        batch_size = BATCH_SIZE if batch_available() else 1
+    results = [r for r in (_cached(s, cache, version) for s in todo) if r is not None]
+    cached = {r['key'] for r in results}
+    groups = batch_groups([s for s in todo if scenario_key(s, version) not in cached],
+                          batch_size) if len(cached) < len(todo) else []
+    batched = batch_size > 1
     bar = None
     if show_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(todo), unit='scenario', desc='sweep', file=sys.stderr)
+        bar = tqdm(total=len(todo), initial=len(results), unit='scenario', desc='sweep',
+                   file=sys.stderr)
 
-    def progress(_: dict[str, Any]) -> None:
+    def progress(done: list[dict[str, Any]]) -> None:
         if bar is not None:
-            bar.update(1)
+            bar.update(len(done))
 
     try:
-        if scheduler is None:
-            results = _run_local(todo, cache, version, workers or os.cpu_count() or 1, progress)
+        if not groups:
+            pass
+        elif scheduler is None:
+            results += _run_local(groups, cache, version, workers or os.cpu_count() or 1,
+                                  batched, progress)
         else:
-            results = _run_dask(todo, cache, version, scheduler, progress)
+            results += _run_dask(groups, cache, version, scheduler, batched, progress)
     finally:
         if bar is not None:
             bar.close()

@@ -147,6 +147,23 @@ def test_a_run_up_chunked_gives_the_one_long_run():
     assert np.array_equal(ticks, one.edges['pinion'].edge_ticks)
 
 
+def test_the_gyroscopic_term_acts_at_a_varying_speed_with_operators_per_speed_bin():
+    runup = _sim(((0.0, 10.0), (0.05, 30.0)))
+    assert runup.gyroscopic is not None
+    assert np.allclose(runup.gyroscopic, -runup.gyroscopic.T)  # skew: it does no work
+    runup.advance(0.06)
+    speeds_hz = np.array(sorted(runup._operator_cache)) / (2.0 * math.pi)
+    assert np.allclose(speeds_hz, np.arange(10.0, 31.0))  # one set per 1 Hz bin crossed
+    steady = Simulation(simulation_config(with_overrides(healthy_scenario(),
+                                                         pinion_speed_hz=30.0)))
+    assert steady.gyroscopic is None  # by default a constant-speed run keeps the model of before
+    spinning = Simulation(simulation_config(
+        with_overrides(healthy_scenario(), pinion_speed_hz=30.0), gyroscopic=True))
+    a, b = steady.advance(0.02).steps, spinning.advance(0.02).steps
+    change = np.max(np.abs(a.te_rad - b.te_rad))
+    assert 0.0 < change < 1e-3 * np.ptp(a.te_rad)  # a small coupling at 30 Hz
+
+
 def test_simulate_with_a_profile_scenario_writes_a_bag_that_carries_it(tmp_path, capsys):
     scenario = tmp_path / 'run_up.toml'
     scenario.write_text('[operating_point]\nspeed_profile = [[0, 10], [0.2, 20]]\n'

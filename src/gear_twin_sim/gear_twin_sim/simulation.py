@@ -23,7 +23,6 @@ built per GYRO_BIN_HZ bin of pinion speed and cached (docs/dynamic_model.md).
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -41,6 +40,7 @@ from gear_msgs_py.rig_config import (
     RigConfig,
     Timer,
     check_pinion_speed,
+    nominal_speed_range_hz,
 )
 from gear_msgs_py.rig_config import Scenario as RunDescription
 from gear_twin_sim.dynamics import newmark as nm
@@ -78,10 +78,11 @@ CHUNK_STEPS = 4096
 #: time in integer nanoseconds and the edge indices stay far inside int64.
 MAX_DURATION_S = 1.0e7
 #: With a gyroscopic matrix, the Newmark operators at a varying speed are those of the pinion
-#: speed rounded to this bin (Hz): the gyroscopic term shifts a mode by a few per cent over the
-#: whole speed range, so half a bin (0.125 Hz) moves a frequency by a negligible 1e-4 or less
-#: of that shift's share (docs/dynamic_model.md).
-GYRO_BIN_HZ = 0.25
+#: speed rounded to this bin (Hz). On the default rig at stage 7 the most speed-sensitive mode
+#: moves by 3.3e-4 of its frequency per Hz of pinion speed (1532 Hz: -0.5 Hz per Hz at 50 Hz;
+#: dynamics.modal.spinning_modes), so half a bin is a frequency error of 1.7e-4 at most, far
+#: inside any resonance's half-power band; a set costs ~25 ms to build (docs/dynamic_model.md).
+GYRO_BIN_HZ = 1.0
 
 
 @dataclass(frozen=True)
@@ -112,6 +113,10 @@ class SimulationConfig:
             which a single-channel encoder model cannot represent).
         scenario: the run (None: the fields above).
         speed_profile: ((t_s, pinion_speed_hz), ...) without a scenario (empty: constant).
+        gyroscopic: include Omega1 G1 (the shafts' and disks' gyroscopic coupling): True
+            always, False never, None (default) at a varying speed only, so that constant-speed
+            runs keep the results of the model without it (the reference bags in bags/;
+            docs/dynamic_model.md 3a).
     """
 
     load_stage: int | None = 7
@@ -130,6 +135,7 @@ class SimulationConfig:
     encoders: bool = True
     scenario: Scenario | None = None
     speed_profile: tuple[tuple[float, float], ...] = ()
+    gyroscopic: bool | None = None
 
     def to_scenario(self) -> Scenario:
         """The scenario of this run.
@@ -166,7 +172,7 @@ def simulation_config(scenario: Scenario, **solver: object) -> SimulationConfig:
     """The simulation of ``scenario`` (the one way from a scenario to the solver's input).
 
     ``solver`` sets the solver's options: ``time_step_s``, ``true_te_decimation``,
-    ``lundberg``, ``rigid_structure``, ``encoders``.
+    ``lundberg``, ``rigid_structure``, ``encoders``, ``gyroscopic``.
     """
     op = scenario.operating_point
     return SimulationConfig(
@@ -236,6 +242,8 @@ class Simulation:
         gyro = getattr(sysm, 'gyroscopic', None)
         if gyro is None:
             gyro = getattr(sysm.assembly, 'gyroscopic', None)
+        if not (cfg.gyroscopic if cfg.gyroscopic is not None else not self.motion.constant):
+            gyro = None
         #: G1 (None: no gyroscopic term, or all zero)
         self.gyroscopic = None if gyro is None or not np.any(gyro) else np.asarray(gyro, float)
         self._operator_cache: dict[float, tuple[nm.NewmarkOperators, nm.SubStepTable]] = {}
@@ -357,6 +365,8 @@ class Simulation:
         }
         if op.speed_profile:  # a constant-speed run keeps the model description of before
             model['modes'] = self._modes_list()
+            model['modes_pinion_speed_hz'] = 0.5 * sum(
+                nominal_speed_range_hz(self.rig_operating_point()))
             model['gyroscopic'] = self.gyroscopic is not None
             model['gyroscopic_speed_bin_hz'] = GYRO_BIN_HZ
             model['motor_feed_forward'] = 'rigid-body inertial torque at the drive node'
@@ -370,9 +380,7 @@ class Simulation:
                 centre_distance_m=pair.centre_distance_m,
                 base_radius_m=tuple(g.base_radius_m)),
             encoders=self._encoders(), timer=scenario.timer,
-            operating_point=OperatingPoint(op.pinion_speed_hz, op.load_stage,
-                                           self.system.pinion_torque_nm,
-                                           speed_profile=op.speed_profile),
+            operating_point=self.rig_operating_point(),
             scenario=RunDescription(
                 name=scenario_name(scenario), seed=op.seed,
                 pits=tuple(_jsonable(asdict(p)) for p in self.pits),
@@ -386,21 +394,29 @@ class Simulation:
     def _modes_list(self) -> list[dict[str, float]]:
         """The averaged model's modes at the run's mean speed (an offline Campbell plot's).
 
-        {frequency_hz, mesh_strain_energy_share} per mode with a non-zero frequency.
+        {frequency_hz, mesh_strain_energy_share} per mode with a non-zero frequency: the
+        spinning (gyroscopic) modes at the mean of the profile's lowest and highest speed
+        (dynamics.modal.spinning_modes), or the modes at rest where that is not available.
         """
-        from gear_twin_sim.dynamics.modal import modal_analysis
+        from gear_twin_sim.dynamics import modal
 
-        kwargs = {}
-        lo, hi = (min(f for _, f in self.scenario.operating_point.speed_profile),
-                  max(f for _, f in self.scenario.operating_point.speed_profile)) \
-            if self.scenario.operating_point.speed_profile else (None, None)
-        if 'pinion_speed_hz' in inspect.signature(modal_analysis).parameters:
-            kwargs['pinion_speed_hz'] = (self.omega / (2.0 * math.pi) if lo is None
-                                         else 0.5 * (lo + hi))
-        modes = modal_analysis(self.system, self.mean_mesh_moments, **kwargs)
+        lo, hi = nominal_speed_range_hz(self.rig_operating_point())
+        spinning = getattr(modal, 'spinning_modes', None)
+        if spinning is not None:
+            modes = spinning(self.system, 0.5 * (lo + hi), damping=self.damping,
+                             mesh_moments=self.mean_mesh_moments)
+            pairs = zip(modes.frequency_hz, modes.mesh_share, strict=True)
+        else:
+            rest = modal.modal_analysis(self.system, self.mean_mesh_moments)
+            pairs = zip(rest.frequency_hz, rest.mesh_share, strict=True)
         return [{'frequency_hz': float(f), 'mesh_strain_energy_share': float(share)}
-                for f, share in zip(modes.frequency_hz, modes.mesh_share, strict=True)
-                if f > 1e-6]
+                for f, share in pairs if f > 1e-6]
+
+    def rig_operating_point(self) -> OperatingPoint:
+        """The run's operating point as the rig config states it (speed profile included)."""
+        op = self.scenario.operating_point
+        return OperatingPoint(op.pinion_speed_hz, op.load_stage, self.system.pinion_torque_nm,
+                              speed_profile=op.speed_profile)
 
     def advance(self, duration_s: float) -> SimChunk:
         """Integrate on by ``duration_s`` (whole steps; requests accumulate) and return the chunk.

@@ -156,17 +156,31 @@ def sub_step_table(
     """
     if sub_steps < 2:
         raise SolverError(f'sub_steps must be >= 2, got {sub_steps}')
-    ops = [newmark_operators(mass, damping, stiffness, force, basis, rigid_mode,
-                             k * dt_s / sub_steps, gyroscopic=gyroscopic,
-                             inertial_load=inertial_load) for k in range(1, sub_steps)]
+    # all sub-step lengths at once (stacked inverses and products): the same operators as
+    # newmark_operators per length, built in a few ms (they are rebuilt per speed bin with a
+    # gyroscopic term)
+    h = np.array([k * dt_s / sub_steps for k in range(1, sub_steps)])
+    a = np.stack([newmark_coefficients(x) for x in h])
+    if gyroscopic is not None:
+        damping = damping + gyroscopic
+    k_hat = stiffness + a[:, 0, None, None] * mass + a[:, 1, None, None] * damping
+    k_inv = np.linalg.inv(k_hat)
+    if gyroscopic is None:
+        k_inv = 0.5 * (k_inv + np.swapaxes(k_inv, 1, 2))
+    load = -(mass @ rigid_mode) if inertial_load is None else np.asarray(inertial_load, float)
+    z = k_inv @ basis
+    state = np.concatenate([
+        a[:, 0, None, None] * mass + a[:, 1, None, None] * damping,
+        a[:, 2, None, None] * mass + a[:, 4, None, None] * damping,
+        a[:, 3, None, None] * mass + a[:, 5, None, None] * damping], axis=2)
     return SubStepTable(
-        a_state=np.ascontiguousarray(np.stack([o.a_state for o in ops])),
-        y_force=np.ascontiguousarray(np.stack([o.y_force for o in ops])),
-        y_inertial=np.ascontiguousarray(np.stack([o.y_inertial for o in ops])),
-        z=np.ascontiguousarray(np.stack([o.z for o in ops])),
-        s=np.ascontiguousarray(np.stack([o.s for o in ops])),
-        coefficients=np.ascontiguousarray(np.stack([o.coefficients for o in ops])),
-        h=np.array([o.dt_s for o in ops]),
+        a_state=np.ascontiguousarray(k_inv @ state),
+        y_force=np.ascontiguousarray(k_inv @ force),
+        y_inertial=np.ascontiguousarray(k_inv @ load),
+        z=np.ascontiguousarray(z),
+        s=np.ascontiguousarray(basis.T @ z),
+        coefficients=np.ascontiguousarray(a),
+        h=h,
         minv_u=np.ascontiguousarray(np.linalg.solve(mass, basis)),
     )
 

@@ -82,8 +82,7 @@ def compare_runup(te_rad: np.ndarray, edge_index: np.ndarray, time_s: np.ndarray
         RunupError: no resolved scenario in the config, or a constant-speed record.
     """
     from gear_diagnostics.orders import DEFAULT_OVERLAP, DEFAULT_WINDOW_REVS, order_analysis
-    from gear_twin_sim.cli.dynamics_commands import frf_result
-    from gear_twin_sim.dynamics.frf import ENCODER, te_frf_model
+    from gear_twin_sim.dynamics.frf import ENCODER, frf_report, te_frf_model
 
     scenario, system = _system(config)
     oa = order_analysis(te_rad, edge_index, time_s, config,
@@ -97,7 +96,7 @@ def compare_runup(te_rad: np.ndarray, edge_index: np.ndarray, time_s: np.ndarray
     band = (z1 * lo, k_max * z1 * hi)
     mid = 0.5 * (lo + hi)
     grid = np.geomspace(0.5 * band[0], 1.2 * band[1], 3000)
-    frf = frf_result(system, mid, grid)
+    frf = frf_report(system, mid, grid)
     in_band = [p for p in frf['peaks'] if band[0] <= p['frequency_hz'] <= band[1]]
     resonances = []
     for r in oa.resonances:

@@ -199,47 +199,6 @@ def frf_speed_hz(args: argparse.Namespace, point) -> float:
     return float(point.pinion_speed_hz)
 
 
-def frf_result(system, speed_hz: float, frequencies_hz) -> dict[str, object]:
-    """Return the `frf` JSON object: the encoder-TE amplification curve and its peaks.
-
-    Each peak also names the mode that dominates the response there (largest
-    |r_j / (i w - lambda_j)| of the pole expansion): its frequency, eigenvalue damping ratio
-    and mesh strain-energy share.
-    """
-    import numpy as np
-
-    from gear_twin_sim.dynamics.frf import ENCODER, GEAR_BODY, frf_peaks, te_frf_model
-    from gear_twin_sim.dynamics.modal import spinning_modes
-
-    moments = system.mean_mesh_moments()
-    model = te_frf_model(system, None, moments)
-    h = model.response(frequencies_hz, speed_hz)
-    lam, residues = model.poles(speed_hz)
-    modes = spinning_modes(system, speed_hz, damping=model.damping, mesh_moments=moments)
-    mode_lam = 2.0 * np.pi * (-modes.damping_ratio * modes.frequency_hz
-                              + 1j * modes.damped_frequency_hz)
-    peaks = frf_peaks(frequencies_hz, np.abs(h[:, ENCODER]))
-    for peak in peaks:
-        s = 2j * np.pi * peak['frequency_hz']
-        j = int(np.argmax(np.abs(residues[ENCODER] / (s - lam))))
-        pole = lam[j] if lam[j].imag >= 0 else np.conj(lam[j])
-        i = int(np.argmin(np.abs(mode_lam - pole)))
-        peak.update({'mode_frequency_hz': float(modes.frequency_hz[i]),
-                     'mode_damping_ratio': float(modes.damping_ratio[i]),
-                     'mesh_strain_energy_share': float(modes.mesh_share[i]),
-                     'whirl': modes.whirl()[i]})
-    return {
-        'pinion_speed_hz': speed_hz,
-        'modal_damping': system.rig.modal_damping,
-        'output': 'encoder TE (theta3 + Z2/Z1 theta6) / quasi-static gear-body TE',
-        'frequency_hz': np.asarray(frequencies_hz, float).tolist(),
-        'amplification': np.abs(h[:, ENCODER]).tolist(),
-        'phase_rad': np.angle(h[:, ENCODER]).tolist(),
-        'gear_body_amplification': np.abs(h[:, GEAR_BODY]).tolist(),
-        'peaks': peaks,
-    }
-
-
 def run_frf(args: argparse.Namespace) -> int:
     """Print the TE amplification of the averaged-mesh linearised model and its peaks."""
     if not (math.isfinite(args.fmin) and math.isfinite(args.fmax)
@@ -249,10 +208,12 @@ def run_frf(args: argparse.Namespace) -> int:
         raise ValueError(f'--points must be in 3..{FRF_MAX_POINTS}, got {args.points}')
     import numpy as np
 
+    from gear_twin_sim.dynamics.frf import frf_report
+
     resolved, system = _system(args)
     point = resolved.scenario.operating_point
     speed = frf_speed_hz(args, point)
-    result = frf_result(system, speed, np.geomspace(args.fmin, args.fmax, args.points))
+    result = frf_report(system, speed, np.geomspace(args.fmin, args.fmax, args.points))
     result = {'load_stage': point.load_stage, 'pinion_torque_nm': point.torque_nm(), **result}
     if args.json:
         print(json_output.dumps(result))

@@ -24,6 +24,7 @@ from scipy.linalg import eig
 
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
 from gear_twin_sim.dynamics.errors import ModelError
+from gear_twin_sim.dynamics.modal import spinning_modes
 from gear_twin_sim.dynamics.system import DynamicSystem
 
 GEAR_BODY = 0
@@ -239,3 +240,51 @@ def frf_peaks(frequencies_hz: np.ndarray, amplitude: np.ndarray,
         peaks.append({'frequency_hz': fp, 'amplification': ap, 'damping_ratio': zeta})
     return peaks
 
+
+
+def frf_report(system: DynamicSystem, pinion_speed_hz: float, frequencies_hz: np.ndarray,
+               damping: np.ndarray | float | None = None,
+               mesh_moments: np.ndarray | None = None) -> dict[str, object]:
+    """Return the encoder-TE amplification curve and its peaks, JSON-ready (`frf` command).
+
+    Each peak also names the mode that dominates the response there (largest
+    |r_j / (i w - lambda_j)| of the pole expansion): its frequency, eigenvalue damping ratio,
+    mesh strain-energy share and whirl.
+
+    Args:
+        system: the assembled system.
+        pinion_speed_hz: speed of the gyroscopic terms (Hz).
+        frequencies_hz: ascending frequencies (Hz).
+        damping: as ``te_frf_model``.
+        mesh_moments: the averaged G (default: computed).
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    moments = system.mean_mesh_moments() if mesh_moments is None else mesh_moments
+    model = te_frf_model(system, damping, moments)
+    h = model.response(f, pinion_speed_hz)
+    lam, residues = model.poles(pinion_speed_hz)
+    modes = spinning_modes(system, pinion_speed_hz, damping=model.damping,
+                           mesh_moments=moments)
+    mode_lam = 2.0 * np.pi * (-modes.damping_ratio * modes.frequency_hz
+                              + 1j * modes.damped_frequency_hz)
+    whirl = modes.whirl()
+    peaks = frf_peaks(f, np.abs(h[:, ENCODER]))
+    for peak in peaks:
+        s = 2j * np.pi * peak['frequency_hz']
+        j = int(np.argmax(np.abs(residues[ENCODER] / (s - lam))))
+        pole = lam[j] if lam[j].imag >= 0 else np.conj(lam[j])
+        i = int(np.argmin(np.abs(mode_lam - pole)))
+        peak.update({'mode_frequency_hz': float(modes.frequency_hz[i]),
+                     'mode_damping_ratio': float(modes.damping_ratio[i]),
+                     'mesh_strain_energy_share': float(modes.mesh_share[i]),
+                     'whirl': whirl[i]})
+    return {
+        'pinion_speed_hz': float(pinion_speed_hz),
+        'modal_damping': system.rig.modal_damping,
+        'output': 'encoder TE (theta3 + Z2/Z1 theta6) / quasi-static gear-body TE',
+        'frequency_hz': f.tolist(),
+        'amplification': np.abs(h[:, ENCODER]).tolist(),
+        'phase_rad': np.angle(h[:, ENCODER]).tolist(),
+        'gear_body_amplification': np.abs(h[:, GEAR_BODY]).tolist(),
+        'peaks': peaks,
+    }

@@ -35,8 +35,9 @@ def _analytic_angle(f0: float, f1: float, ramp_s: float, t: np.ndarray) -> np.nd
     return on_ramp + 2.0 * math.pi * f1 * np.maximum(t - ramp_s, 0.0)
 
 
-def test_a_rigid_structure_run_up_turns_the_encoders_by_the_integral_of_the_profile():
-    f0, f1, ramp = 10.0, 30.0, 0.3
+@pytest.mark.parametrize(('f0', 'f1'), [(10.0, 30.0), (30.0, 10.0)])  # run-up, coast-down
+def test_a_rigid_structure_run_up_turns_the_encoders_by_the_integral_of_the_profile(f0, f1):
+    ramp = 0.3
     # a light load (5 N m) keeps the elastic part (mesh deflection, twist) to some 1e-5 rad
     sim = _sim(((0.0, f0), (ramp, f1)), 5.0, rigid_structure=True)
     chunk = sim.advance(0.4)

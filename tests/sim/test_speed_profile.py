@@ -150,3 +150,16 @@ def test_a_speed_override_replaces_the_profile_and_a_profile_the_speed():
     steady = with_overrides(run_up, pinion_speed_hz=35.0)
     assert steady.operating_point.speed_profile == ()
     assert steady.operating_point.pinion_speed_hz == 35.0
+
+
+def test_twin_sim_node_refuses_a_bad_profile_at_start_up_in_one_line(ros_env):
+    import subprocess
+
+    from gear_twin_bringup.graph import SIM, node_command
+
+    done = subprocess.run(node_command(SIM, None, parameters={'speed_profile': '0:10,2:150'}),
+                          env=ros_env, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 2, done.stderr[-2000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr[-2000:]
+    assert 'speed_profile[1] pinion speed must be in 0.5..100 Hz, got 150' in lines[0]

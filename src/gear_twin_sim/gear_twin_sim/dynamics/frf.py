@@ -81,7 +81,8 @@ class TeFrfModel:
         f = np.asarray(frequencies_hz, dtype=float)
         lam, res = self.poles(pinion_speed_hz)
         s = 2j * np.pi * f.reshape(-1)
-        h = (1.0 / (s[:, None] - lam[None, :])) @ res.T
+        # einsum, not a complex matmul: zgemm's threads cost more than the sum on a busy machine
+        h = np.einsum('fj,oj->fo', 1.0 / (s[:, None] - lam[None, :]), res)
         return h.reshape(*f.shape, 2)
 
     def direct_response(self, frequencies_hz: np.ndarray,

@@ -165,3 +165,12 @@ def test_a_harmonic_whose_phase_turns_through_a_resonance_keeps_its_mesh_order()
                                gear_teeth=30)
     wrong = dataclasses.replace(config_with(RAMP), gear_pair=pair)
     assert checks(check_mesh_order(wrong, te)) == ['mesh_order']
+
+
+def test_a_coast_down_that_follows_its_profile_passes_and_a_runup_config_refuses_it():
+    pinion, gear = runup_streams(50.0, 10.0, 1.0)  # 50 -> 10 Hz in 1 s
+    assert check_edges(config_with(((0.0, 50.0), (1.0, 10.0)), 50.0), pinion, gear).ok
+    refused = check_edges(config_with(RAMP), pinion, gear)
+    assert checks(refused)[0] == 'pinion_speed'
+    # its first revolution turns at ~49 Hz where the run-up's profile says ~11.7 Hz
+    assert refused.mismatches[0].measured > 3 * refused.mismatches[0].expected

@@ -20,6 +20,7 @@ from gear_twin_validation.sweep import (
     grid,
     run_sweep,
     scenario_key,
+    simulate_scenarios,
 )
 
 SPEED_HZ = 90.0  # 9 revolutions in 0.1 s: the shortest analysable record, quickly simulated
@@ -104,3 +105,15 @@ def test_a_batch_records_its_size_and_a_rerun_reuses_the_batched_cache(both):
     again = run_sweep([r.scenario for r in many.records], batch, workers=1,
                       show_progress=False, batch_size=4)
     assert again.reused == 2
+
+
+def test_two_sweeps_simulated_in_one_call_are_then_found_in_the_cache(tmp_path):
+    first = grid(speeds_hz=(SPEED_HZ,), pits=('paper',), record_revs=REVS, settle_revs=1)
+    second = grid(speeds_hz=(SPEED_HZ,), load_stages=(5,), pits=('none',), record_revs=REVS,
+                  settle_revs=1)
+    done = simulate_scenarios([*first, *second], tmp_path, baseline=True, workers=1,
+                              show_progress=False, batch_size=4)
+    # the pitted scenario, its healthy counterpart and the stage-5 healthy run
+    assert len(done) == 3 and not any(r['reused'] for r in done)
+    assert run_sweep(first, tmp_path, workers=1, show_progress=False).reused == 2
+    assert run_sweep(second, tmp_path, workers=1, show_progress=False).reused == 1

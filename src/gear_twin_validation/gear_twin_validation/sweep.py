@@ -749,6 +749,76 @@ def _run_dask(groups: Sequence[tuple[Scenario, ...]], cache_dir: str, version: s
     return results
 
 
+def simulate_scenarios(
+    scenarios: Sequence[Scenario],
+    cache_dir: str | Path,
+    baseline: bool = False,
+    workers: int | None = None,
+    scheduler: Any = None,
+    show_progress: bool = True,
+    batch_size: int | None = None,
+) -> list[dict[str, Any]]:
+    """Simulate every scenario missing from the cache (the simulation phase of `run_sweep`).
+
+    Scenarios not yet in the cache are simulated in groups of ``batch_size``
+    (`batch_groups`), each group advanced together in one process (`simulate_batch`); the
+    groups go to the pool's workers or to Dask. Several sweeps over one cache (the paper's and
+    the sensitivity study's) can be simulated in one call, so one pool serves them all and
+    the groups span both; their `run_sweep` calls then find every scenario cached.
+
+    Args:
+        scenarios: what to simulate.
+        cache_dir: the content-addressed cache root.
+        baseline: also simulate each scenario's healthy counterpart (the baseline record of
+            `run_sweep` with ``baseline``).
+        workers: local pool size (None: the machine's cores; 1: in this process).
+        scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
+        show_progress: tqdm progress bar on stderr.
+        batch_size: scenarios per batched run (None: `BATCH_SIZE` where gear_twin_sim offers
+            the batched run, else 1; 1: one `Simulation` per scenario).
+
+    Returns:
+        The ``done.json`` object of every scenario (``reused`` true for the cached ones).
+
+    Raises:
+        SweepError: a bad batch size or a failed scenario.
+    """
+    version = code_version()
+    cache = str(Path(cache_dir).resolve())
+    Path(cache).mkdir(parents=True, exist_ok=True)
+    todo = _with_counterparts(scenarios, baseline)
+    if batch_size is None:
+        batch_size = BATCH_SIZE if batch_available() else 1
+    results = [r for r in (_cached(s, cache, version) for s in todo) if r is not None]
+    cached = {r['key'] for r in results}
+    groups = batch_groups([s for s in todo if scenario_key(s, version) not in cached],
+                          batch_size) if len(cached) < len(todo) else []
+    batched = batch_size > 1
+    bar = None
+    if show_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), initial=len(results), unit='scenario', desc='sweep',
+                   file=sys.stderr)
+
+    def progress(done: list[dict[str, Any]]) -> None:
+        if bar is not None:
+            bar.update(len(done))
+
+    try:
+        if not groups:
+            pass
+        elif scheduler is None:
+            results += _run_local(groups, cache, version, workers or os.cpu_count() or 1,
+                                  batched, progress)
+        else:
+            results += _run_dask(groups, cache, version, scheduler, batched, progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    return results
+
+
 def run_sweep(
     scenarios: Sequence[Scenario],
     cache_dir: str | Path,
@@ -786,37 +856,8 @@ def run_sweep(
         raise SweepError('the sweep has no scenarios')
     version = code_version()
     cache = str(Path(cache_dir).resolve())
-    Path(cache).mkdir(parents=True, exist_ok=True)
-    todo = _with_counterparts(scenarios, baseline)
-    if batch_size is None:
-        batch_size = BATCH_SIZE if batch_available() else 1
-    results = [r for r in (_cached(s, cache, version) for s in todo) if r is not None]
-    cached = {r['key'] for r in results}
-    groups = batch_groups([s for s in todo if scenario_key(s, version) not in cached],
-                          batch_size) if len(cached) < len(todo) else []
-    batched = batch_size > 1
-    bar = None
-    if show_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(todo), initial=len(results), unit='scenario', desc='sweep',
-                   file=sys.stderr)
-
-    def progress(done: list[dict[str, Any]]) -> None:
-        if bar is not None:
-            bar.update(len(done))
-
-    try:
-        if not groups:
-            pass
-        elif scheduler is None:
-            results += _run_local(groups, cache, version, workers or os.cpu_count() or 1,
-                                  batched, progress)
-        else:
-            results += _run_dask(groups, cache, version, scheduler, batched, progress)
-    finally:
-        if bar is not None:
-            bar.close()
+    results = simulate_scenarios(scenarios, cache, baseline, workers, scheduler, show_progress,
+                                 batch_size)
     runs = {r['key']: r for r in results}
     records = analyse_scenarios(scenarios, cache, version, runs, baseline)
     table = None

@@ -9,10 +9,12 @@ The search (docs/calibration.md):
    (amplitudes 10 %, resonance frequencies 1 %, damping ratios 15 %);
 3. a bounded least-squares search (``scipy.optimize.least_squares``) in the logarithm of the
    parameters;
+   started from the best point of a coarse search over the bounds (the cost is multi-modal);
 4. the time-domain model (one short simulation per measured operating point, the run-up's
    profile in full) is run at the estimate and its features replace the surrogate's bias: the
-   search is repeated with the surrogate corrected by (full - surrogate) at the last estimate,
-   and the last full-model run is the check reported as the residual ``after``.
+   search is repeated with the surrogate corrected by (full - surrogate) at the last estimate
+   (``iterations`` times), and a last full-model run is the check reported as ``after``
+   (``before``: the same at the start rig).
 
 The 95 % intervals come from the Jacobian at the solution, J^T J scaled by the residual
 variance; the correlation matrix names the parameters TE cannot tell apart.
@@ -49,6 +51,7 @@ CHECK_SETTLE_S = 0.1
 CHECK_HUNTING_PERIODS = 2
 CORRELATED = 0.9         # |correlation| above which two parameters are not told apart
 BOUND_TOLERANCE = 1e-3   # relative distance to a bound reported as at_bound
+START_GRID = 7           # coarse-search points per free parameter (one or two free)
 
 
 @dataclass(frozen=True)
@@ -179,32 +182,58 @@ class Problem:
     def predict(self, values: Mapping[str, float]) -> np.ndarray:
         """Surrogate prediction of every item (NaN where no peak is predicted)."""
         s = self.surrogate
-        out = np.full(len(self.items), np.nan)
-        responses = {}
-        peaks: dict[int, list] = {}
+        z1 = s.pinion_teeth
+        k = np.arange(1, HARMONIC_COUNT + 1)
+        per_bag: dict[int, tuple[np.ndarray, list]] = {}
         for b, f in enumerate(self.features):
-            responses[b] = s.at_load(values, f.pinion_torque_nm)
+            lr = s.at_load(values, f.pinion_torque_nm)
+            if f.kind == 'constant':
+                per_bag[b] = (lr.harmonics_um(f.pinion_speed_hz, z1), [])
+                continue
+            freqs = f.track_speed_hz[:, None] * k[None, :] * z1
+            tracks = lr.harmonics_qs_um[None, :] * np.abs(lr.response(freqs))
+            lo = float(np.min(f.track_speed_hz)) * z1
+            hi = float(np.max(f.track_speed_hz)) * z1 * HARMONIC_COUNT
+            per_bag[b] = (tracks, lr.peaks(0.5 * lo, 1.5 * hi))
+        out = np.full(len(self.items), np.nan)
         for n, item in enumerate(self.items):
             f = self.features[item.bag]
-            lr = responses[item.bag]
+            values_b, peaks = per_bag[item.bag]
             if item.kind == 'harmonic':
-                out[n] = lr.harmonics_um(f.pinion_speed_hz, s.pinion_teeth)[item.harmonic - 1]
+                out[n] = values_b[item.harmonic - 1]
             elif item.kind == 'track':
-                speed = float(f.track_speed_hz[item.window])
-                out[n] = lr.harmonics_um(speed, s.pinion_teeth)[item.harmonic - 1]
+                out[n] = values_b[item.window, item.harmonic - 1]
             else:
-                if item.bag not in peaks:
-                    lo = float(np.min(f.track_speed_hz)) * s.pinion_teeth
-                    hi = float(np.max(f.track_speed_hz)) * s.pinion_teeth * HARMONIC_COUNT
-                    peaks[item.bag] = lr.peaks(0.5 * lo, 1.5 * hi)
-                peak = _nearest_peak(peaks[item.bag],
-                                     f.resonances[item.resonance]['frequency_hz'])
+                peak = _nearest_peak(peaks, f.resonances[item.resonance]['frequency_hz'])
                 if peak is not None:
                     key = 'frequency_hz' if item.kind == 'resonance_frequency' \
                         else 'damping_ratio'
                     value = peak.get(key)
                     out[n] = np.nan if value is None else float(value)
         return out
+
+    def start(self, x0: np.ndarray) -> np.ndarray:
+        """The best point of a coarse search over the bounds (the fit's start; x0 included).
+
+        Resonant features make the cost multi-modal (a harmonic amplified by one mode at one
+        parameter set and by another elsewhere), so a local search from the nominal point can
+        stop in the wrong valley: a grid of 7 points per parameter (one or two free), or a
+        scrambled Sobol sample of 16 per parameter (more), evaluated on the surrogate.
+        """
+        lo = np.log([p.lo for p in self.free])
+        hi = np.log([p.hi for p in self.free])
+        n = len(self.free)
+        if n <= 2:
+            axes = [np.linspace(a, b, START_GRID) for a, b in zip(lo, hi, strict=True)]
+            points = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, n)
+        else:
+            from scipy.stats import qmc
+
+            sample = qmc.Sobol(n, scramble=True, seed=0).random(16 * n)
+            points = lo + sample * (hi - lo)
+        points = np.vstack([np.clip(x0, lo, hi), points])
+        costs = [float(np.sum(self.residuals(x) ** 2)) for x in points]
+        return points[int(np.argmin(costs))]
 
     def residuals_of(self, predicted: np.ndarray, correction: np.ndarray | None = None
                      ) -> np.ndarray:
@@ -463,26 +492,28 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     surrogate_before = problem.predict(problem.values(x0))
     full_before = np.full(len(problem.items), np.nan)
     full_after = np.full(len(problem.items), np.nan)
-    history = []
-    x = x0
-    result = None
+    if iterations > 0:
+        say('before: time-domain model at the start rig')
+        full_before = full_model_items(problem, full_model_features(
+            problem, problem.values(x0), gear_name, mapper))
+    say('coarse search on the surrogate')
+    x_start = problem.start(x0)
+    result = problem.fit(x_start)
+    x = np.asarray(result.x)
+    history = [{'pass': 0, 'model': 'surrogate', 'start': problem.values(x_start),
+                'values': problem.values(x), 'cost': float(result.cost)}]
     for it in range(iterations):
         values = problem.values(x)
         say(f'pass {it + 1}: time-domain model at {_short(values)}')
         full = full_model_items(problem, full_model_features(problem, values, gear_name, mapper))
-        if it == 0:
-            full_before = full
         with np.errstate(divide='ignore', invalid='ignore'):
             corr = np.log(full / problem.predict(values))
         problem.correction = np.where(np.isfinite(corr), corr, 0.0)
         result = problem.fit(x)
         x = np.asarray(result.x)
-        history.append({'pass': it + 1, 'values': problem.values(x), 'cost': float(result.cost)})
-    if result is None:
-        result = problem.fit(x0)
-        history.append({'pass': 0, 'values': problem.values(result.x),
-                        'cost': float(result.cost)})
-    else:
+        history.append({'pass': it + 1, 'model': 'surrogate corrected at the last estimate',
+                        'values': problem.values(x), 'cost': float(result.cost)})
+    if iterations > 0:
         say(f'check: time-domain model at {_short(problem.values(x))}')
         full_after = full_model_items(problem, full_model_features(
             problem, problem.values(x), gear_name, mapper))

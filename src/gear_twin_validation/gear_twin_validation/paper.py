@@ -21,6 +21,9 @@ Sidebands "at spacing f_r1" are counted as the detected peaks on integer pinion 
 lines a pinion defect produces); the total count of peaks strictly between the harmonics is
 reported beside it, with the lines that are not on integer orders.
 
+Every run and the modal claim use one rig file (``rig_file``, ``paper --config``: the packaged
+``fzg_rig`` by default, or e.g. ``fzg_rig_paper_emulation``, docs/calibration.md).
+
 `sensitivity_scenarios` adds the studies beyond the paper: pit size at stages 4, 7, 10 with
 encoder imperfections on, speed 10-50 Hz, and the pit on a gear tooth.
 """
@@ -37,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from gear_twin_validation.sweep import (
+    DEFAULT_RIG,
     RIG_IMPERFECTIONS,
     Scenario,
     ScenarioRecords,
@@ -70,21 +74,24 @@ class PaperRun:
     sensitivity: SweepResult | None
 
 
-def paper_scenarios(record_revs: int = RECORD_REVS) -> list[Scenario]:
+def paper_scenarios(record_revs: int = RECORD_REVS, rig_file: str = DEFAULT_RIG
+                    ) -> list[Scenario]:
     """The paper's grid: 30 Hz, stages 4..10, healthy and the paper pit on pinion tooth 0."""
     return grid(load_stages=PAPER_STAGES, speeds_hz=(PAPER_SPEED_HZ,), pits=('none', 'paper'),
-                record_revs=record_revs, settle_revs=SETTLE_REVS)
+                record_revs=record_revs, settle_revs=SETTLE_REVS, rig_file=rig_file)
 
 
-def sensitivity_scenarios(record_revs: int = RECORD_REVS) -> list[Scenario]:
+def sensitivity_scenarios(record_revs: int = RECORD_REVS, rig_file: str = DEFAULT_RIG
+                          ) -> list[Scenario]:
     """Pit size (imperfect encoders), speed 10-50 Hz and a gear-tooth pit."""
     imperf = dict(RIG_IMPERFECTIONS)
     size = grid(load_stages=SIZE_STAGES, pits=('none', 'paper'), pit_scales=PIT_SCALES,
-                imperfections=(imperf,), record_revs=record_revs, settle_revs=SETTLE_REVS)
+                imperfections=(imperf,), record_revs=record_revs, settle_revs=SETTLE_REVS,
+                rig_file=rig_file)
     speed = grid(speeds_hz=SPEEDS_HZ, pits=('none', 'paper'), record_revs=record_revs,
-                 settle_revs=SETTLE_REVS)
+                 settle_revs=SETTLE_REVS, rig_file=rig_file)
     gear = grid(load_stages=SIZE_STAGES, pits=('none', 'paper'), pit_members=('gear',),
-                record_revs=record_revs, settle_revs=SETTLE_REVS)
+                record_revs=record_revs, settle_revs=SETTLE_REVS, rig_file=rig_file)
     out: list[Scenario] = []
     for s in size + speed + gear:
         if s not in out:
@@ -113,7 +120,8 @@ def quasi_static_h5_ratio(load_stage: int, positions: int = QS_POSITIONS) -> dic
     return h
 
 
-def mode_near(frequency_hz: float, load_stage: int) -> dict[str, Any]:
+def mode_near(frequency_hz: float, load_stage: int, rig_file: str = DEFAULT_RIG
+              ) -> dict[str, Any]:
     """Modes of the averaged system within +-5 % of a frequency, and their mesh share."""
     from gear_twin_sim.dynamics.modal import modal_analysis
     from gear_twin_sim.dynamics.rig_model import load_rig_model
@@ -122,7 +130,8 @@ def mode_near(frequency_hz: float, load_stage: int) -> dict[str, Any]:
     from gear_twin_sim.mesh.model import MeshModel
     from gear_twin_sim.mesh.static import load_stage_torque_nm
 
-    system = DynamicSystem(load_rig_model(None), MeshModel.from_config(load_gear_config(None)),
+    rig = load_rig_model(None if rig_file == DEFAULT_RIG else rig_file)
+    system = DynamicSystem(rig, MeshModel.from_config(load_gear_config(None)),
                            load_stage_torque_nm(load_stage))
     modes = modal_analysis(system).to_list()
     near = [{'frequency_hz': m['frequency_hz'],
@@ -173,7 +182,8 @@ def _spearman(x: list[float], y: list[float]) -> float:
 
 
 def paper_claims(result: SweepResult, stages: tuple[int, ...] = PAPER_STAGES,
-                 speed_hz: float = PAPER_SPEED_HZ) -> dict[str, Any]:
+                 speed_hz: float = PAPER_SPEED_HZ, rig_file: str = DEFAULT_RIG
+                 ) -> dict[str, Any]:
     """The claims, ESD and harmonics objects of the ``paper`` JSON from the paper's sweep."""
     runs = {(s, pit): result.find(load_stage=s, pinion_speed_hz=speed_hz, pit=pit,
                                   pit_member='pinion', pit_scale=1.0,
@@ -205,7 +215,7 @@ def paper_claims(result: SweepResult, stages: tuple[int, ...] = PAPER_STAGES,
     claims['h5_significant'] = {'holds': h5_holds, 'figure': h5}
 
     fm = runs[stages[0], 'none'].analysis.mesh_frequency_hz
-    mode = mode_near(5.0 * fm, 7)
+    mode = mode_near(5.0 * fm, 7, rig_file)
     mode['paper_mesh_share'] = PAPER_MESH_SHARE
     claims['mode_near_5fm'] = {
         'holds': bool(mode['best_mesh_share_within_5_percent'] >= MESH_SHARE_CLAIM),
@@ -362,6 +372,7 @@ def run_paper(
     sensitivity: bool = True,
     record_revs: int = RECORD_REVS,
     show_progress: bool = True,
+    rig_file: str = DEFAULT_RIG,
 ) -> PaperRun:
     """Run the paper's sweep (and the sensitivity sweep), write tables, figures and JSON.
 
@@ -374,6 +385,7 @@ def run_paper(
         sensitivity: also run the studies beyond the paper.
         record_revs: pinion revolutions per record (whole hunting periods).
         show_progress: progress bars on stderr.
+        rig_file: the rig of every run and of the modal claim (packaged name or path).
 
     Returns:
         The JSON object and both sweeps.
@@ -385,14 +397,15 @@ def run_paper(
     start = time.perf_counter()
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / 'cache'
-    paper = run_sweep(paper_scenarios(record_revs), cache, out / 'paper', baseline=True,
-                      workers=workers, scheduler=scheduler, show_progress=show_progress)
-    result = paper_claims(paper)
+    paper = run_sweep(paper_scenarios(record_revs, rig_file), cache, out / 'paper',
+                      baseline=True, workers=workers, scheduler=scheduler,
+                      show_progress=show_progress)
+    result = paper_claims(paper, rig_file=rig_file)
     sens = None
     if sensitivity:
-        sens = run_sweep(sensitivity_scenarios(record_revs), cache, out / 'sensitivity',
-                         baseline=True, workers=workers, scheduler=scheduler,
-                         show_progress=show_progress)
+        sens = run_sweep(sensitivity_scenarios(record_revs, rig_file), cache,
+                         out / 'sensitivity', baseline=True, workers=workers,
+                         scheduler=scheduler, show_progress=show_progress)
         result['sensitivity'] = sensitivity_summary(sens)
     figures = paper_figures(paper, result, out / 'figures')
     if sens is not None:
@@ -403,6 +416,7 @@ def run_paper(
     result['reused_scenarios'] = paper.reused + (sens.reused if sens else 0)
     result['code_version'] = paper.code_version
     result['record_revs'] = record_revs
+    result['rig_file'] = rig_file
     result['settle_revs'] = SETTLE_REVS
     result['wall_s'] = time.perf_counter() - start
     result['load_average_1min'] = os.getloadavg()[0]

@@ -11,8 +11,8 @@ needs neither this package nor the simulator it drives.
                            [--no-baseline] [--no-progress] [--json]
     gear-diagnostics sweep --out DIR --false-alarms [--healthy 200] [--faulty 200]
                            [--design-seed 0] [--revs 30] [--doc docs/validation.md] ...
-    gear-diagnostics paper [--out DIR] [--no-sensitivity] [--revs 30] [--cache DIR]
-                           [--workers N | --scheduler tcp://host:port] [--json]
+    gear-diagnostics paper [--out DIR] [--config RIG] [--no-sensitivity] [--revs 30]
+                           [--cache DIR] [--workers N | --scheduler tcp://host:port] [--json]
     gear-diagnostics report OUT_DIR [--doc docs/validation.md] [--figures docs/figures] [--json]
 
 Each command's ``func`` returns the JSON object that ``cli.main`` prints with ``--json``.
@@ -26,6 +26,8 @@ import argparse
 import sys
 from pathlib import Path
 from typing import Any
+
+DEFAULT_RIG = 'fzg_rig'
 
 
 def _list(kind: type) -> Any:
@@ -72,7 +74,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sweep.set_defaults(func=cmd_sweep)
 
     paper = subparsers.add_parser('paper', help="reproduce the paper's claims (Figs. 12-14)")
-    paper.add_argument('--out', default='out/paper', metavar='DIR')
+    paper.add_argument('--out', default=None, metavar='DIR',
+                       help='output folder (default out/paper, out/paper_<rig> with --config)')
+    paper.add_argument('--config', metavar='RIG', default=None,
+                       help='rig of every run: packaged name (fzg_rig, fzg_rig_paper_emulation)'
+                            ' or TOML path (default fzg_rig)')
     paper.add_argument('--revs', type=int, default=30, help='pinion revolutions per record')
     paper.add_argument('--no-sensitivity', action='store_true',
                        help='skip the pit size / speed / gear pit studies')
@@ -184,14 +190,36 @@ def cmd_false_alarms(args: argparse.Namespace) -> dict[str, Any]:
     return _finish(args, summary, text)
 
 
+def _paper_rig(config: str | None) -> str:
+    """The rig of ``paper --config``: a packaged name as given, a path made absolute.
+
+    Raises:
+        SweepError: the rig cannot be read or is not a valid rig file.
+    """
+    from gear_twin_sim.dynamics.rig_model import packaged_rig_name
+    from gear_twin_sim.validation import load_rig
+    from gear_twin_validation.sweep import SweepError
+
+    if config is None or config == DEFAULT_RIG:
+        return DEFAULT_RIG
+    try:
+        load_rig(config)
+    except (ValueError, OSError) as exc:
+        raise SweepError(f'--config {config}: {exc}') from None
+    return config if packaged_rig_name(config) else str(Path(config).resolve())
+
+
 def cmd_paper(args: argparse.Namespace) -> dict[str, Any]:
     """Run ``paper``; return the claims, esd and harmonics object (see ``paper.run_paper``)."""
     from gear_twin_validation.paper import run_paper
 
     _check_pool(args)
+    rig = _paper_rig(args.config)
+    if args.out is None:
+        args.out = 'out/paper' if rig == DEFAULT_RIG else f'out/paper_{Path(rig).stem}'
     run = run_paper(args.out, args.cache, scheduler=args.scheduler, workers=args.workers,
                     sensitivity=not args.no_sensitivity, record_revs=args.revs,
-                    show_progress=not args.no_progress)
+                    show_progress=not args.no_progress, rig_file=rig)
     lines = [f"{name}: {'holds' if claim['holds'] else 'does NOT hold'}"
              for name, claim in run.result['claims'].items()]
     lines.append(f"wrote {Path(args.out) / 'paper.json'} and {len(run.result['figures'])} "

@@ -468,6 +468,9 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     names = [p.name for p in free]
     if len(set(names)) != len(names):
         raise CalibrationError(f'a parameter is free twice: {names}')
+    if 'mesh_stiffness_scale' in names and iterations > 0:
+        raise CalibrationError('mesh_stiffness_scale is read by the surrogate only, not yet by '
+                               'the time-domain model: free it with --iterations 0')
     features = [bag_features(b, force) for b in bags]
     check_same_pair(features)
     rig_name = rig_file or DEFAULT_RIG
@@ -519,6 +522,10 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
             problem, problem.values(x), gear_name, mapper))
     values = problem.values(np.asarray(result.x))
     params, corr = _interval_report(problem, result)
+    if len(history) > 1:  # how far the last correction pass moved each value (convergence)
+        previous = history[-2]['values']
+        for name, p in params.items():
+            p['change_last_pass'] = float(values[name] / previous[name] - 1.0)
     surrogate_after = problem.predict(values)
     before = full_before if np.isfinite(full_before).any() else surrogate_before
     after = full_after if np.isfinite(full_after).any() else surrogate_after

@@ -46,10 +46,11 @@ def test_a_profile_sets_the_speed_at_t0_and_survives_the_toml_round_trip():
     ('[[0, 10], [5, 50], [4, 20]]', 'times must increase strictly'),
     ('[[0, 10], [5, 50], [5, 20]]', 'times must increase strictly'),
     ('[[1, 10], [5, 50]]', 'must start at t = 0'),
-    ('[[0, 10], [5, 150]]', 'must be in 0.5..100 Hz, got 150'),
+    ('[[0, 10], [5, 150]]', 'point 1: speed must be in 0.5..100 Hz, got 150'),
+    ('[[0, 10], [5, 100.00001]]', 'must be in 0.5..100 Hz, got 100.00001'),
     ('[[0, 0.1], [5, 50]]', 'must be in 0.5..100 Hz'),
     ('[[0, 10]]', 'at least 2 points'),
-    ('[[0, "fast"], [5, 50]]', 'must be a number'),
+    ('[[0, "fast"], [5, 50]]', 'point 0: pinion_speed_hz must be a number'),
     ('[[0, 10, 3], [5, 50]]', 'must be a pair'),
     ('"0:10,5:50"', 'must be a list'),
 ])
@@ -162,4 +163,4 @@ def test_twin_sim_node_refuses_a_bad_profile_at_start_up_in_one_line(ros_env):
     assert done.returncode == 2, done.stderr[-2000:]
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr[-2000:]
-    assert 'speed_profile[1] pinion speed must be in 0.5..100 Hz, got 150' in lines[0]
+    assert 'speed_profile point 1: speed must be in 0.5..100 Hz, got 150' in lines[0]

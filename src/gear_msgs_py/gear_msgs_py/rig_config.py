@@ -67,7 +67,8 @@ def check_pinion_speed(value: float, name: str = 'pinion speed') -> float:
     low, high = PINION_SPEED_RANGE_HZ
     number = _finite(name, value)
     if not low <= number <= high:
-        raise ConfigError(f'{name} must be in {low:g}..{high:g} Hz, got {number:g}')
+        shown = f'{number:g}' if float(f'{number:g}') == number else repr(number)
+        raise ConfigError(f'{name} must be in {low:g}..{high:g} Hz, got {shown}')
     return number
 
 
@@ -205,13 +206,14 @@ def check_speed_profile(
     for i, point in enumerate(value):
         if isinstance(point, str | bytes) or not isinstance(point, list | tuple) \
                 or len(point) != 2:
-            raise ConfigError(f'{name}[{i}] must be a pair [t_s, pinion_speed_hz], got {point!r}')
+            raise ConfigError(f'{name} point {i} must be a pair [t_s, pinion_speed_hz], got '
+                              f'{point!r}')
         t, f = point
         for what, number in (('t_s', t), ('pinion_speed_hz', f)):
             if isinstance(number, bool) or not isinstance(number, int | float):
-                raise ConfigError(f'{name}[{i}] {what} must be a number, got {number!r}')
-        t = _finite(f'{name}[{i}] t_s', t)
-        f = check_pinion_speed(f, f'{name}[{i}] pinion speed')
+                raise ConfigError(f'{name} point {i}: {what} must be a number, got {number!r}')
+        t = _finite(f'{name} point {i}: t_s', t)
+        f = check_pinion_speed(f, f'{name} point {i}: speed')
         if i == 0 and t != 0.0:
             raise ConfigError(f'{name} must start at t = 0 s, got {t:g} s')
         if i > 0 and t <= points[-1][0]:

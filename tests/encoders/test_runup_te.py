@@ -18,9 +18,11 @@ import pytest
 from scipy.interpolate import CubicHermiteSpline
 from te_analytic import CONFIG, F_TIMER, N_LINES, RB1, Z1, Z2, split
 
+from gear_encoders.calibration import learn_line_errors, without_orders
 from gear_encoders.reconstruct import reconstruct
 from gear_encoders.stream import StreamingReconstructor
 from gear_encoders.stream_guard import StreamGuard
+from gear_twin_sim.encoder_imperfections import EncoderImperfections
 from gear_twin_sim.encoder_model import EncoderModel
 
 F0, F1, RAMP_S = 10.0, 50.0, 0.3
@@ -159,3 +161,23 @@ def test_te_of_a_simulated_runup_is_within_the_50_hz_tick_bound(simulated_runup)
             parts.append(update.te)
     np.testing.assert_allclose(np.concatenate([te.te_rad for te in parts]), result.te_rad,
                                rtol=0, atol=1e-15)
+
+
+def test_line_errors_learnt_in_a_runup_match_the_disk_errors():
+    # the calibration test's disks (docs/encoders.md, "Calibration") on the 10 -> 50 Hz ramp:
+    # the acceleration (8 % of the speed over the first revolution) must not be read as
+    # line errors
+    disk = EncoderImperfections(graduation_error_rms_rad=2e-5, eccentricity_rad=5e-5,
+                                eccentricity_phase_rad=0.4)
+    t = np.arange(0.0, RAMP_S, 2e-6)
+    theta1, omega1 = pinion_motion(t)
+    model = EncoderModel(CONFIG.encoder('pinion'), CONFIG.timer, disk, seed=3)
+    edges = model.push(t, theta1, omega1)
+    learnt = learn_line_errors([edges], 'pinion', N_LINES, Z1, 32)
+    assert learnt.revolutions >= 8  # 9 revolutions in the ramp, the last one partly
+    lines = int(np.floor(THETA0 * N_LINES / (2 * np.pi))) + 1 + np.arange(N_LINES)
+    injected = EncoderModel(CONFIG.encoder('pinion'), CONFIG.timer, disk, seed=3).line_angles(
+        lines) - lines * 2 * np.pi / N_LINES
+    expected = without_orders(injected - injected.mean(), Z1)
+    residual = learnt.errors_rad - expected
+    assert np.sqrt(np.mean(residual**2)) <= 0.1 * np.sqrt(np.mean(expected**2))

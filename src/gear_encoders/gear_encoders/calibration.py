@@ -3,9 +3,15 @@
 Graduation errors and disk eccentricity are fixed to each disk, repeat every revolution and sit
 exactly on the shaft-order lines where pitting sidebands appear; they dominate quantisation by
 orders of magnitude. On a healthy run each revolution r gives every line n an apparent angle
-2 pi (t[rN+n] - t[rN]) / (t[(r+1)N] - t[rN]) (the speed taken as constant over one revolution);
-minus the nominal 2 pi n / N, averaged over the revolutions, this is the line's position error
-plus whatever shaft-synchronous motion the run had. Mesh harmonics are synchronous too
+from its time: the shaft's angle over the revolution is modelled as uniformly accelerated,
+theta(tau) = w tau + a tau^2 / 2 (tau from the revolution's line 0), with w and a fitted exactly
+through the times at which the same line 0 passes one and two revolutions later (one before and
+one after for the last revolution), so that line 0's own error cancels. At a steady speed a = 0
+and this is 2 pi (t[rN+n] - t[rN]) / (t[(r+1)N] - t[rN]); in a run-up (10 -> 50 Hz in 5 s the
+speed changes by 8 % over a revolution at 10 Hz) the constant-speed model would read the
+acceleration as line errors of up to 0.06 rad, a thousand times the graduation errors. Minus the
+nominal 2 pi n / N, averaged over the revolutions, this is the line's position error plus
+whatever shaft-synchronous motion the run had. Mesh harmonics are synchronous too
 (Z teeth per revolution), so the orders that are multiples of the tooth count are removed from
 the learnt errors: they belong to the TE, and the encoder error content at those orders stays
 uncorrected (about 1/Z of a random graduation error's energy).
@@ -185,6 +191,41 @@ def _clean_lines(
     return ticks[good], lines[good]
 
 
+def _accelerated_angles(table: np.ndarray, boundaries: np.ndarray) -> np.ndarray:
+    """Angle of each line's time in its revolution, the shaft uniformly accelerated over it.
+
+    Args:
+        table: times of the lines of each revolution (revolutions x N), counts.
+        boundaries: times of line 0 of each revolution and of the one after the last
+            (revolutions + 1).
+
+    Returns:
+        theta = w tau + a tau^2 / 2 per line (tau from the revolution's line 0), w and a solved
+        from two further passes of line 0 at +-2 pi and 4 pi (NaN where a time is missing; a
+        single revolution falls back to the constant speed through its end).
+    """
+    rows = table.shape[0]
+    start = boundaries[:rows]
+    tau1 = boundaries[1:rows + 1] - start  # one revolution later
+    later = np.full(rows, np.nan)
+    later[:rows - 1] = boundaries[2:rows + 1] - start[:rows - 1]  # two revolutions later
+    earlier = np.full(rows, np.nan)
+    earlier[1:] = boundaries[:rows - 1] - start[1:]  # one revolution earlier (negative)
+    last = ~np.isfinite(later)
+    tau2 = np.where(last, earlier, later)
+    theta2 = np.where(last, -2 * np.pi, 4 * np.pi)
+    # w tau1 + a tau1^2 / 2 = 2 pi and w tau2 + a tau2^2 / 2 = theta2, solved for w and a
+    det = 0.5 * tau1 * tau2 * (tau2 - tau1)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        w = (2 * np.pi * 0.5 * tau2**2 - theta2 * 0.5 * tau1**2) / det
+        a = (tau1 * theta2 - tau2 * 2 * np.pi) / det
+    steady = ~np.isfinite(w) | ~np.isfinite(a)  # no second pass of line 0 (one revolution)
+    w = np.where(steady, 2 * np.pi / tau1, w)
+    a = np.where(steady, 0.0, a)
+    tau = table - start[:, None]
+    return w[:, None] * tau + 0.5 * a[:, None] * tau**2
+
+
 def synchronous_average(
     batches: Sequence, encoder: str, pulses_per_rev: int, counter_bits: int
 ) -> tuple[np.ndarray, int]:
@@ -208,10 +249,8 @@ def synchronous_average(
     times = np.full(revolutions * n + 1, np.nan)
     inside = lines <= revolutions * n
     times[lines[inside]] = (ticks[inside] - ticks[0]).astype(np.float64)
-    starts = times[0:revolutions * n:n]
-    ends = times[n::n]
     table = times[:revolutions * n].reshape(revolutions, n)
-    apparent = 2 * np.pi * (table - starts[:, None]) / (ends - starts)[:, None]
+    apparent = _accelerated_angles(table, times[::n][:revolutions + 1])
     complete = np.all(np.isfinite(apparent), axis=1)
     if np.count_nonzero(complete) < MIN_REVOLUTIONS:
         raise CalibrationError(

@@ -13,7 +13,9 @@ a stream mid-way (after a restart of this node: it resynchronises and says so), 
 indices (a first_index the counts cannot hold), a second producer on the edge topics (its
 batches are ignored), streams that start again (a restarted producer: the reconstruction
 restarts on the new stream once it goes on alone, and says so), edges that stop (speed zero) and
-a shaft far from the configured speed (WARN: a stop or a reversal looks like that). A rig config
+a shaft far from the configured speed (WARN: a stop or a reversal looks like that; with a
+``speed_profile`` in the config, the profile's speed at the batch's edge indices, so a run-up
+that follows its profile gives no warning). A rig config
 that contradicts the edges (``gear_encoders.consistency``: the gear/pinion edge-rate ratio
 against z1 N2 / (z2 N1), the counter, a speed the rig cannot run) is an ERROR naming both
 numbers, and the TE of those edges is withheld (counted in ``withheld_samples``) until the edges

@@ -15,7 +15,9 @@ twin_sim:
     encoder_imperfections: ''  # '' = ideal encoders, or JSON of EncoderImperfections fields
     seed: 0                    # seed of every random thing in the scenario
     duration_s: 0.0            # stop after this much simulated time, s (0 = run until stopped)
-    batch_s: 0.01              # simulated time per published edge batch, s
+    batch_s: 0.05              # simulated time per published edge batch, s. 50 ms: the
+                               # consumers' cost is mostly per message (docs/performance.md,
+                               # "Live graph under load"); 10 ms needs about twice the CPU
     real_time: true            # pace to the wall clock; false = as fast as possible
     min_subscribers: 1         # wait for te_node on both edge topics before the first step
     wait_for_subscribers_s: 15.0

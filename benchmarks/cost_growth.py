@@ -17,7 +17,7 @@ Each case is timed as the best of ``--repeats`` fresh runs after construction (c
 compilation and the quasi-static start are not counted): CPU seconds of this process per step
 (``cpu_us_per_step``, what one core costs, less disturbed by other jobs on a shared machine)
 and wall seconds per step. The solver measured is whatever `Simulation` uses by default; its
-name is taken from the run's latched model description when it carries one.
+name is in the JSON (``--solver`` times others: `SimulationConfig.solver`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import tempfile
 import time
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import replace
+from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -38,7 +38,7 @@ from typing import Any
 from gear_twin_sim.dynamics import rig_model
 from gear_twin_sim.faults.pit import PitFault, preset_pit
 from gear_twin_sim.scenario import Scenario
-from gear_twin_sim.simulation import Simulation, simulation_config
+from gear_twin_sim.simulation import Simulation, SimulationConfig, simulation_config
 
 CELLS_PER_LINE = (8, 12, 16, 24, 32, 48)
 #: beam elements per (drive-side, free-side) segment of each shaft: 6, 8, 10 and 12 nodes
@@ -160,13 +160,23 @@ def _scenario(gear: str | None = None, rig: str | None = None, pits: int = 0) ->
     return replace(base, **changes)
 
 
-def time_case(make: Callable[[], Scenario], duration_s: float, repeats: int) -> dict[str, Any]:
+def _solver_options(solver: str | None) -> dict[str, Any]:
+    """``simulation_config`` keywords of a solver name (None: the default solver)."""
+    if solver is None:
+        return {}
+    if 'solver' not in {f.name for f in fields(SimulationConfig)}:
+        raise SystemExit('this Simulation has one solver only: leave out --solver')
+    return {'solver': solver}
+
+
+def time_case(make: Callable[[], Scenario], duration_s: float, repeats: int,
+              solver: str | None = None) -> dict[str, Any]:
     """Best of ``repeats`` fresh runs of ``duration_s`` (construction not counted)."""
     best_cpu = best_wall = math.inf
     steps = 0
     sim = None
     for _ in range(repeats):
-        sim = Simulation(simulation_config(make()))
+        sim = Simulation(simulation_config(make(), **_solver_options(solver)))
         sim.advance(WARM_S)
         before = sim.step_count
         wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -184,7 +194,7 @@ def time_case(make: Callable[[], Scenario], duration_s: float, repeats: int) -> 
         'wall_us_per_step': best_wall / steps * 1e6,
         'cpu_s': best_cpu,
         'real_time_factor_cpu': sim.dt_s * steps / best_cpu,
-        'solver': sim.rig_config().model.get('solver', 'reference (newmark.run_steps)'),
+        'solver': str(getattr(sim.config, 'solver', 'reference (newmark.run_steps)')),
     }
 
 
@@ -192,42 +202,57 @@ def _ratio(rows: list[dict[str, Any]], key: str = 'cpu_us_per_step') -> list[flo
     return [r[key] / rows[0][key] for r in rows]
 
 
-def main() -> None:
-    """Run every axis and print the JSON object."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--repeats', type=int, default=3, help='fresh runs per case (best of)')
-    parser.add_argument('--quick', action='store_true',
-                        help='fewer cases (8/24/48 cells, 36/72 DOF, 0/4 pits, 0.1/0.4 s)')
-    args = parser.parse_args()
+def axes(args: argparse.Namespace, tmp: Path, solver: str | None) -> dict[str, Any]:
+    """Every axis of one solver."""
     cells = (8, 24, 48) if args.quick else CELLS_PER_LINE
     splits = (SHAFT_ELEMENTS[0], SHAFT_ELEMENTS[-1]) if args.quick else SHAFT_ELEMENTS
     pits = (0, 4) if args.quick else PIT_COUNTS
     durations = (0.1, 0.4) if args.quick else DURATIONS_S
+    reps = args.repeats
+    out: dict[str, Any] = {}
+    rows = [time_case(lambda c=c: _scenario(gear=_gear_file(tmp, c)), TIMED_S, reps, solver)
+            for c in cells]
+    out['cells_per_line'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows)}
+    rows = [time_case(lambda e=e: _scenario(rig=_rig_file(tmp, e)), TIMED_S, reps, solver)
+            for e in splits]
+    out['dof'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows),
+                  'rig_loader_widened_in_process': _rig_nodes_fixed()}
+    rows = [time_case(_scenario, d, reps, solver) for d in durations]
+    totals = [r['cpu_s'] for r in rows]
+    out['duration'] = {
+        'rows': [{'duration_s': d, **r} for d, r in zip(durations, rows, strict=True)],
+        # linear growth: cpu seconds per simulated second constant
+        'cpu_s_per_simulated_s': [t / d for t, d in zip(totals, durations, strict=True)],
+        'linearity_max_deviation': max(abs(t / d / (totals[0] / durations[0]) - 1.0)
+                                       for t, d in zip(totals, durations, strict=True)),
+    }
+    rows = [time_case(lambda n=n: _scenario(pits=n), TIMED_S, reps, solver) for n in pits]
+    out['faults'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows)}
+    return out
+
+
+def main() -> None:
+    """Run every axis (per solver) and print the JSON object."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=3, help='fresh runs per case (best of)')
+    parser.add_argument('--quick', action='store_true',
+                        help='fewer cases (8/24/48 cells, 36/72 DOF, 0/4 pits, 0.1/0.4 s)')
+    parser.add_argument('--solver', action='append', default=None,
+                        help="solver to time (repeatable, e.g. --solver fast --solver "
+                             "reference; default: Simulation's default solver)")
+    args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix='cost_growth_'))
     result: dict[str, Any] = {
         'case': 'FZG C, load stage 7, 30 Hz, healthy unless pits are counted; packaged rig, '
                 '24 cells per line unless varied',
         'timed_s_per_case': TIMED_S, 'repeats': args.repeats,
     }
-    rows = [time_case(lambda c=c: _scenario(gear=_gear_file(tmp, c)), TIMED_S, args.repeats)
-            for c in cells]
-    result['cells_per_line'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows)}
-    rows = [time_case(lambda e=e: _scenario(rig=_rig_file(tmp, e)), TIMED_S, args.repeats)
-            for e in splits]
-    result['dof'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows),
-                     'rig_loader_widened_in_process': _rig_nodes_fixed()}
-    rows = [time_case(_scenario, d, args.repeats) for d in durations]
-    totals = [r['cpu_s'] for r in rows]
-    result['duration'] = {
-        'rows': [{'duration_s': d, **r} for d, r in zip(durations, rows, strict=True)],
-        # linear growth: cpu seconds per simulated second constant, ratio of totals = ratio of d
-        'cpu_s_per_simulated_s': [t / d for t, d in zip(totals, durations, strict=True)],
-        'linearity_max_deviation': max(abs(t / d / (totals[0] / durations[0]) - 1.0)
-                                       for t, d in zip(totals, durations, strict=True)),
-    }
-    rows = [time_case(lambda n=n: _scenario(pits=n), TIMED_S, args.repeats) for n in pits]
-    result['faults'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows)}
-    result['solver'] = rows[0]['solver']
+    solvers = args.solver or [None]
+    result['solvers'] = {}
+    for solver in solvers:
+        timed = axes(args, tmp, solver)
+        name = timed['faults']['rows'][0]['solver']
+        result['solvers'][name] = timed
     print(json.dumps(result, indent=2))
 
 

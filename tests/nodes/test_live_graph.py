@@ -72,7 +72,7 @@ def run_graph(tmp: Path, env: dict, pit: str, during=None, sim_s: float = SIM_S,
         RECORDER.name: {'output': str(bag), 'flush_interval_s': '0.2'},
         SIM.name: {'pit': pit, 'duration_s': str(sim_s), 'real_time': str(real_time).lower(),
                    'min_subscribers': '2', 'wait_for_subscribers_s': WAIT_SUBSCRIBERS_S,
-                   'start_delay_s': '1.5'},
+                   'start_delay_s': '1.5', 'batch_s': '0.01'},  # the 750-edge batches below
         TE.name: {'min_subscribers': '2',  # diagnostics and recorder
                   'wait_for_subscribers_s': WAIT_SUBSCRIBERS_S},
         DIAGNOSTICS.name: {'window_hunting_periods': str(WINDOW_PERIODS)},

@@ -185,10 +185,15 @@ class EncoderModel:
                 f'encoder {self.encoder.name!r}: t_s is not strictly increasing.'
             )
         previous = -np.inf if self._last is None else self._last[1]
-        if np.any(np.diff(theta) < 0.0) or (theta.size and theta[0] < previous):
+        back = np.flatnonzero(np.diff(np.concatenate([[previous], theta])) < 0.0)
+        if back.size:
+            at = float(t[back[0]])
             raise EncoderModelError(
-                f'encoder {self.encoder.name!r}: angle_rad decreases; the single-channel encoder '
-                'model needs a shaft that does not turn backwards.'
+                f'encoder {self.encoder.name!r}: angle_rad decreases (the shaft turns backwards '
+                f'at t = {at:.6g} s); the single-channel encoder model needs a shaft that does '
+                'not turn backwards. In the twin this happens at a very low speed, where the '
+                'vibration of the mesh modes exceeds the rigid-body speed: raise the (lowest) '
+                'pinion speed or lower the load.'
             )
         return t, theta, omega
 

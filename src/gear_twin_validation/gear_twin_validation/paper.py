@@ -47,6 +47,7 @@ from gear_twin_validation.sweep import (
     SweepResult,
     grid,
     run_sweep,
+    simulate_scenarios,
 )
 
 PAPER_STAGES = (4, 5, 6, 7, 8, 9, 10)
@@ -397,6 +398,14 @@ def run_paper(
     start = time.perf_counter()
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / 'cache'
+    # both grids in one pool: it starts once and its groups span both sweeps; the two
+    # run_sweep calls then find every simulation in the cache
+    scenarios = paper_scenarios(record_revs, rig_file)
+    if sensitivity:
+        scenarios = [*scenarios, *(s for s in sensitivity_scenarios(record_revs, rig_file)
+                                   if s not in scenarios)]
+    done = simulate_scenarios(scenarios, cache, baseline=True, workers=workers,
+                              scheduler=scheduler, show_progress=show_progress)
     paper = run_sweep(paper_scenarios(record_revs, rig_file), cache, out / 'paper',
                       baseline=True, workers=workers, scheduler=scheduler,
                       show_progress=show_progress)
@@ -413,7 +422,7 @@ def run_paper(
     result['figures'] = [str(p) for p in figures]
     result['tables'] = [str(paper.table_path)] + ([str(sens.table_path)] if sens else [])
     result['scenarios'] = len(paper.records) + (len(sens.records) if sens else 0)
-    result['reused_scenarios'] = paper.reused + (sens.reused if sens else 0)
+    result['reused_scenarios'] = sum(1 for r in done if r.get('reused'))
     result['code_version'] = paper.code_version
     result['record_revs'] = record_revs
     result['rig_file'] = rig_file

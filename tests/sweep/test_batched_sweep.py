@@ -97,6 +97,19 @@ def test_a_batched_sweep_gives_the_one_at_a_time_records(both):
     assert (pitted.verdict, pitted.faulty_wheel, pitted.faulty_tooth) == ('fault', 'pinion', 0)
 
 
+def test_the_cached_te_is_the_reconstruction_of_the_cached_bag(both):
+    from gear_encoders.reconstruct import reconstruct
+    from gear_msgs_py.bag import load_run
+
+    _, many, _, batch = both
+    for record in many.records:
+        run = load_run(Path(batch) / record.key / 'run')
+        te = reconstruct(run.edges['pinion'], run.edges['gear'], run.config).to_batch()
+        with np.load(Path(batch) / record.key / TE_FILE) as cached:
+            assert np.array_equal(cached['edge_index'], te.edge_index)
+            np.testing.assert_allclose(cached['te_rad'], te.te_rad, rtol=0, atol=1e-15)
+
+
 def test_a_batch_records_its_size_and_a_rerun_reuses_the_batched_cache(both):
     _, many, _, batch = both
     sizes = [json.loads((Path(batch) / r.key / DONE_FILE).read_text())['batch_size']

@@ -49,7 +49,7 @@ from gear_twin_validation.errors import ValidationError
 
 if TYPE_CHECKING:
     from gear_diagnostics.analysis import Analysis
-    from gear_msgs_py.messages import TeBatch
+    from gear_msgs_py.messages import EdgeBatch, TeBatch
     from gear_msgs_py.rig_config import RigConfig
     from gear_twin_sim.gear_config import Pit
     from gear_twin_sim.scenario import Scenario as TwinScenario
@@ -352,9 +352,11 @@ def _simulate_new(members: Sequence[tuple[Scenario, Path]], version: str,
     durations = [(s.simulated_revs() + 0.01) / s.pinion_speed_hz for s, _ in members]
     ends = _chunk_ends(durations)
     simulated_s = [0.0] * len(members)
+    recorded: list[dict[str, list[EdgeBatch]]] = [{'pinion': [], 'gear': []} for _ in members]
+    configs_out = runs.rig_configs()
     with contextlib.ExitStack() as stack:
         bags = [stack.enter_context(BagWriter(folder / BAG_DIR)) for _, folder in members]
-        for bag, config in zip(bags, runs.rig_configs(), strict=True):
+        for bag, config in zip(bags, configs_out, strict=True):
             bag.write_config(config, 0)
         reached = 0.0
         for end in ends:
@@ -367,9 +369,11 @@ def _simulate_new(members: Sequence[tuple[Scenario, Path]], version: str,
                 t_ns = round(simulated_s[m] * 1e9)
                 for batch in chunk.edges.values():
                     bag.write_edges(batch, t_ns)
+                    recorded[m][batch.encoder].append(batch)
                 bag.write_true_te(chunk.true_te, t_ns)
     share_s = (time.perf_counter() - start) / len(members)  # one member's share of the run
-    return [_finish(scenario, folder, version, simulated_s[m], share_s, start, len(members))
+    return [_finish(scenario, folder, version, configs_out[m], recorded[m], simulated_s[m],
+                    share_s, start, len(members))
             for m, (scenario, folder) in enumerate(members)]
 
 
@@ -387,16 +391,23 @@ def _chunk_ends(durations: Sequence[float]) -> list[float]:
     return sorted(ends)
 
 
-def _finish(scenario: Scenario, folder: Path, version: str, simulated_s: float,
-            share_s: float, start: float, batch_size: int) -> dict[str, Any]:
-    """Reconstruct the TE of a recorded scenario and write its ``done.json`` (last)."""
-    from gear_encoders.reconstruct import reconstruct
-    from gear_msgs_py.bag import load_run
+def _finish(scenario: Scenario, folder: Path, version: str, config: RigConfig,
+            edges: dict[str, list[EdgeBatch]], simulated_s: float, share_s: float,
+            start: float, batch_size: int) -> dict[str, Any]:
+    """Reconstruct the TE of a recorded scenario and write its ``done.json`` (last).
 
-    run = load_run(folder / BAG_DIR)
-    te = reconstruct(run.edges['pinion'], run.edges['gear'], run.config).to_batch()
+    The TE is reconstructed from the edge batches just written to the bag and the config as
+    the bag carries it (through its JSON), so reading the bag back would give the same input.
+    """
+    from gear_encoders.reconstruct import reconstruct
+    from gear_msgs_py.messages import EdgeBatch
+    from gear_msgs_py.rig_config import RigConfig
+
+    config = RigConfig.from_json(config.to_json())
+    te = reconstruct(EdgeBatch.concatenate(edges['pinion']),
+                     EdgeBatch.concatenate(edges['gear']), config).to_batch()
     np.savez(folder / TE_FILE, edge_index=te.edge_index, time_s=te.time_s, te_rad=te.te_rad)
-    (folder / CONFIG_FILE).write_text(run.config.to_json())
+    (folder / CONFIG_FILE).write_text(config.to_json())
     record = {
         'key': folder.name,
         'scenario': scenario.to_dict(),

@@ -19,6 +19,11 @@ torque, so the shafts carry the torque that accelerates the inertia beyond them 
 speed-control spring takes no mean twist. The loop pre-twist is set once for the (constant)
 load torque. With a gyroscopic matrix G1 the Newmark operators depend on Omega1: they are
 built per GYRO_BIN_HZ bin of pinion speed and cached (docs/dynamic_model.md).
+
+Two solvers integrate the same equation with the same scheme (``SimulationConfig.solver``):
+'fast' (the default; dynamics.fast_solver: modal coordinates and the contact solve on groups
+of equal-law cells) and 'reference' (dynamics.newmark.run_steps, the 36-DOF loop the fast one
+is checked against; docs/performance.md gives the accuracy budget and the cost of each).
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
 from gear_twin_sim.dynamics.elements import THETA, node_dofs
 from gear_twin_sim.dynamics.errors import ModelError
+from gear_twin_sim.dynamics.fast_solver import FastSolver
 from gear_twin_sim.dynamics.mesh_coupling import CellHistory, contact_events
 from gear_twin_sim.dynamics.results import StepResults
 from gear_twin_sim.dynamics.system import (
@@ -83,6 +89,8 @@ MAX_DURATION_S = 1.0e7
 #: dynamics.modal.spinning_modes), so half a bin is a frequency error of 1.7e-4 at most, far
 #: inside any resonance's half-power band; a set costs ~25 ms to build (docs/dynamic_model.md).
 GYRO_BIN_HZ = 1.0
+#: The time integrations `Simulation` can use (SimulationConfig.solver).
+SOLVERS = ('fast', 'reference')
 
 
 @dataclass(frozen=True)
@@ -117,6 +125,8 @@ class SimulationConfig:
             always, False never, None (default) at a varying speed only, so that constant-speed
             runs keep the results of the model without it (the reference bags in bags/;
             docs/dynamic_model.md 3a).
+        solver: 'fast' (modal coordinates, grouped contact cells: dynamics.fast_solver) or
+            'reference' (the 36-DOF loop of dynamics.newmark); docs/performance.md.
     """
 
     load_stage: int | None = 7
@@ -136,6 +146,7 @@ class SimulationConfig:
     scenario: Scenario | None = None
     speed_profile: tuple[tuple[float, float], ...] = ()
     gyroscopic: bool | None = None
+    solver: str = 'fast'
 
     def to_scenario(self) -> Scenario:
         """The scenario of this run.
@@ -172,7 +183,7 @@ def simulation_config(scenario: Scenario, **solver: object) -> SimulationConfig:
     """The simulation of ``scenario`` (the one way from a scenario to the solver's input).
 
     ``solver`` sets the solver's options: ``time_step_s``, ``true_te_decimation``,
-    ``lundberg``, ``rigid_structure``, ``encoders``, ``gyroscopic``.
+    ``lundberg``, ``rigid_structure``, ``encoders``, ``gyroscopic``, ``solver``.
     """
     op = scenario.operating_point
     return SimulationConfig(
@@ -213,6 +224,8 @@ class Simulation:
             check_pinion_speed(cfg.to_scenario().operating_point.pinion_speed_hz)
         except ConfigError as exc:
             raise ModelError(str(exc)) from None
+        if cfg.solver not in SOLVERS:
+            raise ModelError(f'solver must be one of {", ".join(SOLVERS)}, got {cfg.solver!r}')
         if cfg.true_te_decimation < 1:
             raise ModelError(f'true_te_decimation must be >= 1, got {cfg.true_te_decimation}')
         resolved = resolve(cfg.to_scenario())
@@ -251,6 +264,13 @@ class Simulation:
         self.step_count = 0
         self._requested_s = 0.0
         self._start_quasi_static()
+        #: the fast solver (None: the reference loop of newmark.run_steps)
+        self.fast: FastSolver | None = None
+        if cfg.solver == 'fast':
+            self.fast = FastSolver(sysm, self.damping, self.mean_mesh_moments, self.dt_s,
+                                   CONTACT_TOLERANCE_M, MAX_CONTACT_ITERATIONS,
+                                   self.inertial_load, self.gyroscopic)
+            self.fast.set_state(self.x, self.v, self.a, self.p)
         self.encoders = {
             e.name: EncoderModel(e, self.scenario.timer, EncoderImperfections.from_dict(
                 self.scenario.encoders.of(e.name).imperfections),
@@ -362,6 +382,7 @@ class Simulation:
             'loop_pretwist_rad': self.system.loop_pretwist_rad,
             'contact_tolerance_m': CONTACT_TOLERANCE_M,
             'true_te_decimation': cfg.true_te_decimation,
+            'solver': cfg.solver,
         }
         if op.speed_profile:  # a constant-speed run keeps the model description of before
             model['modes'] = self._modes_list()
@@ -456,8 +477,11 @@ class Simulation:
         return SimChunk(edges, true_te, steps)
 
     def _chunk_steps(self, steps: int) -> int:
-        """``steps``, cut where the operator speed changes (the steps after share one set)."""
-        if self.gyroscopic is None or self.motion.constant or steps <= 1:
+        """``steps``, cut where the operator speed changes (the steps after share one set).
+
+        The fast solver takes each step's own speed: its chunks are never cut.
+        """
+        if self.gyroscopic is None or self.motion.constant or steps <= 1 or self.fast:
             return steps
         k = self.step_count + 1 + np.arange(steps)
         speeds = self.motion.speed(k * self.dt_s)
@@ -479,14 +503,18 @@ class Simulation:
             angles = self.omega * time
             speeds: np.ndarray | float = self.omega
             accel = np.zeros(steps)
-            events = contact_events(self.mesh, self.omega * start, angles, nm.SUB_STEPS)
-            ops, table = self.operators, self.sub_steps
         else:
             angles = motion.angle(time)
             speeds = motion.speed(time)
             # F_e2 per step: the exact mean acceleration over it (a breakpoint inside a step
             # gives the weighted mean of both slopes, the step's true change of speed)
             accel = motion.mean_accel(time - self.dt_s, time)
+        if self.fast is not None:
+            return self._run_fast(steps, time, start, angles, speeds, accel)
+        if motion.constant:
+            events = contact_events(self.mesh, self.omega * start, angles, nm.SUB_STEPS)
+            ops, table = self.operators, self.sub_steps
+        else:
             events = contact_events(self.mesh, float(motion.angle(start)), angles, nm.SUB_STEPS,
                                     motion.time_of_angle, time, start)
             ops, table = self._operators_at(self._operator_speed(
@@ -502,6 +530,24 @@ class Simulation:
             self._memory_pair, out, events.kernel_args(table.kernel_args()))
         nm.check_failures(failures, steps)
         self.step_count += steps
+        return StepResults.from_loop(time, angles, out, speeds, self.system.ratio,
+                                     self.mesh.geometry.base_radius_m[0])
+
+    def _run_fast(self, steps: int, time: np.ndarray, start: float, angles: np.ndarray,
+                  speeds: np.ndarray | float, accel: np.ndarray) -> StepResults:
+        """`_run` through the fast solver (the same steps, events and outputs)."""
+        fast = self.fast
+        motion = self.motion
+        if motion.constant:
+            out, failures = fast.run(self.omega * start, angles, accel,
+                                     np.full(steps, self.omega))
+        else:
+            out, failures = fast.run(float(motion.angle(start)), angles, accel,
+                                     np.asarray(speeds, float), motion.time_of_angle, time, start)
+        nm.check_failures(failures, steps)
+        self.step_count += steps
+        self.x, self.v, self.a = fast.physical()
+        self.p = fast.pst
         return StepResults.from_loop(time, angles, out, speeds, self.system.ratio,
                                      self.mesh.geometry.base_radius_m[0])
 

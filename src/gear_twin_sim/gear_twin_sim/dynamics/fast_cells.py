@@ -40,18 +40,18 @@ N_GROUP_INTS = 3
 
 @dataclass
 class GroupHistory:
-    """Cell groups of successive positions (fast_kernel input), packed to the front of a row.
+    """Cell groups of successive positions (fast_kernel input), one flat run of groups.
 
     Attributes:
-        n_groups: groups at each position (steps,).
-        floats: (steps, max_groups, N_GROUP_FLOATS) Q_* float fields.
-        ints: (steps, max_groups, N_GROUP_INTS): tooth pair, cell count and the index of the
-            group's first cell in ``cell_z`` / ``cell_length`` (-1: the regular face grid).
+        start: (positions + 1,) the groups of position i are rows start[i]:start[i + 1].
+        floats: (capacity, N_GROUP_FLOATS) Q_* float fields.
+        ints: (capacity, N_GROUP_INTS): tooth pair, cell count and the index of the group's
+            first cell in ``cell_z`` / ``cell_length`` (-1: the regular face grid).
         n_cells: active cells at each position.
-        cell_z, cell_length: (steps, max_cells) the cells of the irregular groups.
+        cell_z, cell_length: (cell capacity,) the cells of the irregular groups.
     """
 
-    n_groups: np.ndarray
+    start: np.ndarray
     floats: np.ndarray
     ints: np.ndarray
     n_cells: np.ndarray
@@ -59,17 +59,11 @@ class GroupHistory:
     cell_length: np.ndarray
 
     @classmethod
-    def empty(cls, steps: int, max_cells: int) -> GroupHistory:
-        """Return zeroed buffers for ``steps`` positions."""
-        return cls(np.zeros(steps, np.int64), np.zeros((steps, max_cells, N_GROUP_FLOATS)),
-                   np.zeros((steps, max_cells, N_GROUP_INTS), np.int64),
-                   np.zeros(steps, np.int64), np.zeros((steps, max_cells)),
-                   np.zeros((steps, max_cells)))
-
-    def rows(self, steps: int) -> GroupHistory:
-        """The first ``steps`` rows (views)."""
-        return GroupHistory(self.n_groups[:steps], self.floats[:steps], self.ints[:steps],
-                            self.n_cells[:steps], self.cell_z[:steps], self.cell_length[:steps])
+    def empty(cls, positions: int, groups: int, cells: int) -> GroupHistory:
+        """Return zeroed buffers for ``positions`` positions and the given capacities."""
+        return cls(np.zeros(positions + 1, np.int64), np.zeros((groups, N_GROUP_FLOATS)),
+                   np.zeros((groups, N_GROUP_INTS), np.int64), np.zeros(positions, np.int64),
+                   np.zeros(cells), np.zeros(cells))
 
 
 def regular_grid(mesh: MeshModel) -> tuple[np.ndarray, np.ndarray]:
@@ -89,7 +83,7 @@ def regular_grid(mesh: MeshModel) -> tuple[np.ndarray, np.ndarray]:
     return z, length
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _moments(z: np.ndarray, length: np.ndarray, first: int, count: int, out: np.ndarray) -> None:
     """Length, mean z and central length moments 2..4 and max |z - z_bar| of cells."""
     total = 0.0
@@ -117,21 +111,22 @@ def _moments(z: np.ndarray, length: np.ndarray, first: int, count: int, out: np.
     out[Q_ZDEV] = dev
 
 
-@nb.njit(cache=True)
-def _gather(cf: np.ndarray, ci: np.ndarray, offset: float, floats: np.ndarray,
-            ints: np.ndarray, cell_z: np.ndarray, cell_length: np.ndarray) -> tuple[int, int]:
+@nb.njit(cache=True, nogil=True)
+def _gather(cf: np.ndarray, ci: np.ndarray, offset: float, scale: float, floats: np.ndarray,
+            ints: np.ndarray, first_group: int, cell_z: np.ndarray, cell_length: np.ndarray,
+            first_cell: int) -> tuple[int, int]:
     """Gather cells_kernel's active cells into groups of equal law; return (groups, cells)."""
-    n_groups = 0
-    n_cells = 0
+    n_groups = first_group
+    n_cells = first_cell
     for c in range(cf.shape[1]):
         if ci[kernels.C_ACTIVE, c] != 1:
             continue
         s = cf[kernels.F_LINE, c]
-        lam = cf[kernels.F_COMPLIANCE, c]
+        lam = cf[kernels.F_COMPLIANCE, c] / scale
         e = cf[kernels.F_SEPARATION, c]
         radius = cf[kernels.F_RADIUS, c]
         pair = ci[kernels.C_PAIR, c]
-        if not (n_groups > 0 and ints[n_groups - 1, Q_PAIR] == pair
+        if not (n_groups > first_group and ints[n_groups - 1, Q_PAIR] == pair
                 and floats[n_groups - 1, Q_LINE] == s
                 and floats[n_groups - 1, Q_COMPLIANCE] == lam
                 and floats[n_groups - 1, Q_SEPARATION] == e
@@ -150,14 +145,14 @@ def _gather(cf: np.ndarray, ci: np.ndarray, offset: float, floats: np.ndarray,
         cell_length[n_cells] = cf[kernels.F_LENGTH, c]
         ints[n_groups - 1, Q_CELLS] += 1
         n_cells += 1
-    for q in range(n_groups):
+    for q in range(first_group, n_groups):
         _moments(cell_z, cell_length, ints[q, Q_FIRST], ints[q, Q_CELLS], floats[q])
-    return n_groups, n_cells
+    return n_groups - first_group, n_cells - first_cell
 
 
-@nb.njit(cache=True)
-def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.ndarray,
-                floats: np.ndarray, ints: np.ndarray, n_cells: np.ndarray,
+@nb.njit(cache=True, nogil=True)
+def fill_groups(params, regular: np.ndarray, angles: np.ndarray, scale: float,
+                start: np.ndarray, floats: np.ndarray, ints: np.ndarray, n_cells: np.ndarray,
                 cell_z: np.ndarray, cell_length: np.ndarray) -> int:
     """Fill the cell groups at every rigid-body pinion angle.
 
@@ -165,10 +160,12 @@ def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.nd
         params: `MeshModel.kernel_params()`.
         regular: (N_GROUP_FLOATS,) moments of the regular face grid (Q_LENGTH .. Q_ZDEV).
         angles: rigid-body pinion angles (rad).
-        n_groups .. cell_length: GroupHistory buffers, filled.
+        scale: the mesh stiffness scale (the cells' compliance is divided by it).
+        start .. cell_length: GroupHistory buffers, filled.
 
     Returns:
-        The number of positions evaluated by `cells_kernel` (not intact).
+        The number of positions evaluated by `cells_kernel` (not intact), or -1 when the
+        buffers are too small (nothing usable written).
     """
     scalars, ints_p, table, modifications = params[0], params[1], params[2], params[3]
     pitch_pinion, pitch_gear = params[4], params[5]
@@ -190,7 +187,7 @@ def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.nd
     table_start = scalars[kernels.S_TABLE_START]
     table_step = scalars[kernels.S_TABLE_STEP]
     offset = scalars[kernels.S_CONTACT_OFFSET]
-    max_cells = floats.shape[1]
+    max_cells = ints_p[kernels.I_MAX_CELLS]
     cf = np.zeros((kernels.N_FLOAT_FIELDS, max_cells))
     ci = np.zeros((kernels.N_INT_FIELDS, max_cells), dtype=np.int64)
     pinion_modified = kernels._flank_modified(modifications[0])
@@ -201,7 +198,12 @@ def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.nd
                      and modifications[0, HELIX_SLOPE] == 0.0
                      and modifications[1, HELIX_SLOPE] == 0.0)
     full = 0
+    group = 0
+    cell = 0
+    start[0] = 0
     for i in range(angles.shape[0]):
+        if group + max_cells > floats.shape[0] or cell + max_cells > cell_z.shape[0]:
+            return -1
         angle = angles[i]
         centre0 = scalars[kernels.S_BASE_RADIUS_PINION] * angle + scalars[kernels.S_PITCH_POINT]
         first_pair = math.ceil((centre0 - s_end - 0.5 * face * tan_b) / pb - 1e-12)
@@ -229,11 +231,15 @@ def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.nd
         if not intact:
             full += 1
             kernels.cells_kernel(params, angle, cf, ci)
-            n_groups[i], n_cells[i] = _gather(cf, ci, offset, floats[i], ints[i], cell_z[i],
-                                              cell_length[i])
+            added, cells = _gather(cf, ci, offset, scale, floats, ints, group, cell_z,
+                                   cell_length, cell)
+            group += added
+            cell += cells
+            n_cells[i] = cells
+            start[i + 1] = group
             continue
         eccentric = kernels._eccentricity_separation(modifications, angle, z1 / z2, cos_b)
-        count = 0
+        count = group
         for line in range(n_lines):
             pair = first_pair + line
             centre = centre0 - pair * pb
@@ -253,48 +259,71 @@ def fill_groups(params, regular: np.ndarray, angles: np.ndarray, n_groups: np.nd
             e += pitch_pinion[pinion_tooth] + pitch_gear[gear_tooth]
             if eccentric != 0.0:
                 e += eccentric
-            row = floats[i, count]
+            row = floats[count]
             row[Q_LINE] = s
-            row[Q_COMPLIANCE] = kernels._table_value(table, table_start, table_step, s) * cos_b
+            row[Q_COMPLIANCE] = kernels._table_value(table, table_start, table_step,
+                                                     s) * cos_b / scale
             row[Q_SEPARATION] = e
             radius = s * roll_gear / (loa * cos_b)
             row[Q_RADIUS] = radius
             row[Q_A] = offset - 0.5 * math.log(radius)
             for f in range(Q_LENGTH, N_GROUP_FLOATS):
                 row[f] = regular[f]
-            ints[i, count, Q_PAIR] = pair
-            ints[i, count, Q_CELLS] = per_line
-            ints[i, count, Q_FIRST] = -1
+            ints[count, Q_PAIR] = pair
+            ints[count, Q_CELLS] = per_line
+            ints[count, Q_FIRST] = -1
             count += 1
-        n_groups[i] = count
-        n_cells[i] = count * per_line
+        n_cells[i] = (count - group) * per_line
+        group = count
+        start[i + 1] = group
     return full
 
 
 class CellGroups:
-    """The cell-group generator of one mesh model (buffers and the regular grid kept)."""
+    """The cell-group generator of one mesh model (buffers and the regular grid kept).
 
-    def __init__(self, mesh: MeshModel) -> None:
-        """Precompute the regular face grid of ``mesh``."""
+    Args:
+        mesh: the mesh model.
+        stiffness_scale: the cells' linear stiffness is this many times the mesh model's
+            (the rig's ``[mesh] stiffness_scale``; 1: the model's own).
+    """
+
+    def __init__(self, mesh: MeshModel, stiffness_scale: float = 1.0) -> None:
         self.mesh = mesh
+        self.stiffness_scale = float(stiffness_scale)
         self.regular_z, self.regular_length = regular_grid(mesh)
         self.regular = np.zeros(N_GROUP_FLOATS)
         _moments(self.regular_z, self.regular_length, 0, self.regular_z.size, self.regular)
+        self._buffer: GroupHistory | None = None
 
-    def at(self, angles_rad: np.ndarray, out: GroupHistory | None = None) -> GroupHistory:
-        """Return the groups at the rigid-body angles (views of ``out`` when it is given)."""
+    def at(self, angles_rad: np.ndarray) -> GroupHistory:
+        """Return the groups at the rigid-body angles.
+
+        The result views buffers kept for the next call: it is valid until then.
+        """
         angles = np.ascontiguousarray(angles_rad, dtype=float)
-        steps = angles.shape[0]
+        positions = angles.shape[0]
         width = self.mesh.max_cells
-        if out is None or out.floats.shape[0] < steps or out.floats.shape[1] != width:
-            out = GroupHistory.empty(steps, width)
-        h = out.rows(steps)
-        fill_groups(self.mesh.kernel_params(), self.regular, angles, h.n_groups, h.floats,
-                    h.ints, h.n_cells, h.cell_z, h.cell_length)
-        return h
+        out = self._buffer
+        if out is None or out.start.shape[0] < positions + 1:
+            # intact positions have at most max_lines groups and no irregular cells
+            out = GroupHistory.empty(positions, positions * self.mesh.max_lines + width,
+                                     4 * width)
+        while True:
+            h = GroupHistory(out.start[:positions + 1], out.floats, out.ints,
+                             out.n_cells[:positions], out.cell_z, out.cell_length)
+            full = fill_groups(self.mesh.kernel_params(), self.regular, angles,
+                               self.stiffness_scale, h.start, h.floats, h.ints, h.n_cells,
+                               h.cell_z, h.cell_length)
+            if full >= 0:
+                self._buffer = out
+                return h
+            # pitted positions need more room: grow both buffers and fill again
+            out = GroupHistory.empty(out.start.shape[0] - 1, 2 * out.floats.shape[0],
+                                     2 * out.cell_z.shape[0] + positions * width)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _event_instants(origin: float, period: float, leaves: bool, start_angle: float,
                     ends: np.ndarray, steps: np.ndarray, angles: np.ndarray,
                     fractions: np.ndarray, count: int) -> int:

@@ -63,7 +63,9 @@ WORK_SIZE = 48
 
 def scratch_arrays(modes: int, max_groups: int) -> tuple[np.ndarray, np.ndarray]:
     """Return the float and int scratch arrays `run_fast_steps` works in."""
-    return np.zeros(modes + WORK_SIZE + 27), np.zeros(2 * max(max_groups, 1), np.int64)
+    ints = np.zeros(2 * max(max_groups, 1) + 1, np.int64)
+    ints[-1] = -1  # no step before: the first contact solve takes at least two iterations
+    return np.zeros(modes + WORK_SIZE + 27), ints
 
 
 class StepOperators(NamedTuple):
@@ -103,8 +105,8 @@ class ContactLaw(NamedTuple):
     max_iterations: int
 
 
-class SubStepTable(NamedTuple):
-    """StepOperators of the sub-steps k h / SUB_STEPS (row k - 1), stacked."""
+class OperatorTable(NamedTuple):
+    """StepOperators stacked: row 0 the step dt, row k the sub-step k dt / SUB_STEPS."""
 
     c0: np.ndarray
     c1: np.ndarray
@@ -120,9 +122,13 @@ class SubStepTable(NamedTuple):
 
 
 class GroupsIn(NamedTuple):
-    """Cell groups of the steps (fast_cells.GroupHistory arrays) and the regular grid."""
+    """Cell groups (fast_cells.GroupHistory arrays) and the regular grid.
 
-    n_groups: np.ndarray
+    Positions 0 .. steps - 1 are the step ends, then the positions just before each event,
+    then those just after.
+    """
+
+    start: np.ndarray
     floats: np.ndarray
     ints: np.ndarray
     n_cells: np.ndarray
@@ -162,15 +168,17 @@ def step_operators(lam: np.ndarray, damping: np.ndarray, modal_force: np.ndarray
         s=np.ascontiguousarray(t @ s_tilde), t=np.ascontiguousarray(t), coefficients=a, h=h)
 
 
-def sub_step_table(lam: np.ndarray, damping: np.ndarray, modal_force: np.ndarray,
+def operator_table(lam: np.ndarray, damping: np.ndarray, modal_force: np.ndarray,
                    modal_inertial: np.ndarray, b: np.ndarray, mean_moments: np.ndarray,
-                   dt_s: float, sub_steps: int = nm.SUB_STEPS) -> SubStepTable:
-    """Return the operators of every sub-step length k dt / sub_steps, k = 1 .. sub_steps - 1."""
+                   dt_s: float, sub_steps: int = nm.SUB_STEPS) -> OperatorTable:
+    """Return the operators of the step dt (row 0) and of k dt / sub_steps (row k)."""
     ops = [step_operators(lam, damping, modal_force, modal_inertial, b, mean_moments,
-                          k * dt_s / sub_steps) for k in range(1, sub_steps)]
-    return SubStepTable(*(np.ascontiguousarray(np.stack([getattr(o, f) for o in ops]))
-                          if f != 'h' else np.array([o.h for o in ops])
-                          for f in StepOperators._fields))
+                          (k if k else sub_steps) * dt_s / sub_steps)
+           for k in range(sub_steps)]
+    ops[0] = step_operators(lam, damping, modal_force, modal_inertial, b, mean_moments, dt_s)
+    return OperatorTable(*(np.ascontiguousarray(np.stack([getattr(o, f) for o in ops]))
+                           if f != 'h' else np.array([o.h for o in ops])
+                           for f in StepOperators._fields))
 
 
 @nb.njit(cache=True)
@@ -321,17 +329,29 @@ def _solve3(j: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
 
 @nb.njit(cache=True, _nrt=False)
 def _modal_step(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarray,
-                c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, y_force: np.ndarray,
-                y_inertial: np.ndarray, inv_khat: np.ndarray, z: np.ndarray, s: np.ndarray,
-                t: np.ndarray, coefficients: np.ndarray, h: float, ra: float, speed: float,
-                model: ModalModel, law: ContactLaw, n_groups: int, floats: np.ndarray,
-                ints: np.ndarray, cell_z: np.ndarray, cell_length: np.ndarray,
-                regular_z: np.ndarray, regular_length: np.ndarray, memory: np.ndarray,
-                y: np.ndarray, work: np.ndarray, loaded_prev: int) -> tuple[int, int]:
-    """One Newmark step of length h in modal coordinates; return (iterations, loaded cells).
+                table: OperatorTable, r: int, ra: float, speed: float, model: ModalModel,
+                law: ContactLaw, n_groups: int, floats: np.ndarray, ints: np.ndarray,
+                cell_z: np.ndarray, cell_length: np.ndarray, regular_z: np.ndarray,
+                regular_length: np.ndarray, memory: np.ndarray, y: np.ndarray,
+                work: np.ndarray, loaded_prev: int) -> tuple[int, int]:
+    """One Newmark step of length table.h[r] in modal coordinates onto the given groups.
 
     pst: p (3), g (3), G (3 x 3 row-major) of the last step, updated.
+
+    Returns:
+        (iterations, negated when the tolerance was not met; loaded cells).
     """
+    c0 = table.c0[r]
+    c1 = table.c1[r]
+    c2 = table.c2[r]
+    y_force = table.y_force[r]
+    y_inertial = table.y_inertial[r]
+    inv_khat = table.inv_khat[r]
+    z = table.z[r]
+    s = table.s[r]
+    t = table.t[r]
+    coefficients = table.coefficients[r]
+    h = table.h[r]
     m = q.shape[0]
     a0 = coefficients[0]
     a2 = coefficients[2]
@@ -475,123 +495,119 @@ def _pairs(n_groups: int, ints: np.ndarray, seen: np.ndarray, loaded_groups: np.
 
 @nb.njit(cache=True, _nrt=False, nogil=True)
 def run_fast_steps(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarray,
-                   ops: StepOperators, table: SubStepTable, model: ModalModel,
-                   law: ContactLaw, rigid_accel: np.ndarray, speed: np.ndarray,
-                   groups: GroupsIn, events: tuple, memory: np.ndarray, out: np.ndarray,
-                   scratch: np.ndarray, int_scratch: np.ndarray) -> int:
+                   table: OperatorTable, model: ModalModel, law: ContactLaw,
+                   rigid_accel: np.ndarray, speed: np.ndarray, groups: GroupsIn,
+                   event_step: np.ndarray, event_sub: np.ndarray, memory: np.ndarray,
+                   out: np.ndarray, scratch: np.ndarray, int_scratch: np.ndarray) -> int:
     """Advance (q, q', q'', contact state) by ``out.shape[0]`` steps; return failed steps.
+
+    A step inside which a contact line enters or leaves the active area is split there as in
+    newmark.run_steps: a sub-step onto the cells just before the instant, the jump of the mesh
+    force at fixed displacement (q'' -= B^T dg), a sub-step onto the step-end cells.
 
     Args:
         q, qd, qdd: modal state (m), updated.
         pst: contact state p, g, G (15), updated (as newmark.run_steps' ``p``).
-        ops: StepOperators of dt; table: of the sub-steps.
+        table: OperatorTable (row 0: dt; row k: k dt / SUB_STEPS).
         model, law: modal data and contact law.
-        rigid_accel: rigid-body pinion acceleration at each step end (rad/s^2).
+        rigid_accel: rigid-body pinion acceleration of each step (rad/s^2), F_e2.
         speed: rigid-body pinion speed at each step end (rad/s), for the gyroscopic term.
-        groups: the cell groups at each step end.
-        events: (event step, sub-step index, GroupsIn before, GroupsIn after) of the
-            contact-line entries and exits (fast_cells; newmark.run_steps for the split).
+        groups: the cell groups at the step ends, then just before and just after each event.
+        event_step, event_sub: the step of each event (sorted) and its sub-step index
+            (1 .. SUB_STEPS - 1).
         memory: group start values, carried between calls.
         out: (steps, newmark.N_OUT) per-step outputs (the reference's channels).
+        scratch, int_scratch: from `scratch_arrays` (no allocation here: the loop runs without
+            reference counting); int_scratch's last entry carries the loaded-cell count of the
+            last step between calls (-1 at the start).
     """
     m = q.shape[0]
-    event_step, event_sub, before, after = events
+    steps = out.shape[0]
     n_events = event_step.shape[0]
-    sub_steps = table.h.shape[0] + 1
-    # no allocation here: the loop runs without reference counting (_nrt=False)
+    sub_steps = table.h.shape[0]
     y = scratch[0:m]
     work = scratch[m:m + WORK_SIZE]
-    g_b = scratch[m + WORK_SIZE:m + WORK_SIZE + 3]
-    g_a = scratch[m + WORK_SIZE + 3:m + WORK_SIZE + 6]
-    mom_b = scratch[m + WORK_SIZE + 6:m + WORK_SIZE + 15].reshape((3, 3))
-    mom_a = scratch[m + WORK_SIZE + 15:m + WORK_SIZE + 24].reshape((3, 3))
+    forces = scratch[m + WORK_SIZE:m + WORK_SIZE + 6].reshape((2, 3))
+    moments = scratch[m + WORK_SIZE + 6:m + WORK_SIZE + 24].reshape((2, 3, 3))
     pvec = scratch[m + WORK_SIZE + 24:m + WORK_SIZE + 27]
-    width = int_scratch.shape[0] // 2
+    width = (int_scratch.shape[0] - 1) // 2
     seen = int_scratch[0:width]
     loaded_groups = int_scratch[width:2 * width]
     b = model.b
+    start = groups.start
     failures = 0
     e = 0
-    loaded = -1
-    for step in range(out.shape[0]):
+    loaded = int_scratch[int_scratch.shape[0] - 1]
+    for step in range(steps):
         ra = rigid_accel[step]
         om = speed[step]
         done = 0
         iterations = 0
         converged = True
-        while e < n_events and event_step[e] == step:
-            j = event_sub[e]
-            if j > done:
-                r_ = j - done - 1
+        # segments of the step: a sub-step to each event in it, then one to the step end
+        while True:
+            event = e < n_events and event_step[e] == step
+            if event:
+                r = event_sub[e] - done
+                row = steps + e
+            else:
+                r = 0 if done == 0 else sub_steps - done
+                row = step
+            if r > 0 or not event:
+                g0 = start[row]
+                g1 = start[row + 1]
                 its, loaded = _modal_step(
-                    q, qd, qdd, pst, table.c0[r_], table.c1[r_], table.c2[r_],
-                    table.y_force[r_], table.y_inertial[r_], table.inv_khat[r_], table.z[r_],
-                    table.s[r_], table.t[r_], table.coefficients[r_], table.h[r_], ra, om,
-                    model, law, before.n_groups[e], before.floats[e], before.ints[e],
-                    before.cell_z[e], before.cell_length[e], groups.regular_z,
-                    groups.regular_length, memory, y, work, loaded)
+                    q, qd, qdd, pst, table, r, ra, om, model, law, g1 - g0, groups.floats[g0:g1],
+                    groups.ints[g0:g1], groups.cell_z, groups.cell_length,
+                    groups.regular_z, groups.regular_length, memory, y, work, loaded)
                 iterations += abs(its)
                 converged = converged and its > 0
-                done = j
+            if not event:
+                break
+            done = event_sub[e]
             # the contact set changes at this instant: p and q continuous, g jumps
             for i in range(3):
                 pvec[i] = pst[i]
-            group_forces(pvec, before.n_groups[e], before.floats[e], before.ints[e],
-                         before.cell_z[e], before.cell_length[e], groups.regular_z,
-                         groups.regular_length, law.coefficient, law.offset, memory, g_b,
-                         mom_b)
-            loaded = group_forces(pvec, after.n_groups[e], after.floats[e], after.ints[e],
-                                  after.cell_z[e], after.cell_length[e], groups.regular_z,
-                                  groups.regular_length, law.coefficient, law.offset, memory,
-                                  g_a, mom_a)
-            for r in range(3):
-                pst[3 + r] += g_a[r] - g_b[r]
+            for side in range(2):
+                row = steps + e + side * n_events
+                g0 = start[row]
+                g1 = start[row + 1]
+                loaded = group_forces(pvec, g1 - g0, groups.floats[g0:g1], groups.ints[g0:g1],
+                                      groups.cell_z, groups.cell_length, groups.regular_z,
+                                      groups.regular_length, law.coefficient, law.offset,
+                                      memory, forces[side], moments[side])
+            for r_ in range(3):
+                pst[3 + r_] += forces[1, r_] - forces[0, r_]
                 for c in range(3):
-                    pst[6 + 3 * r + c] = mom_a[r, c]
+                    pst[6 + 3 * r_ + c] = moments[1, r_, c]
             for i in range(m):
-                qdd[i] -= (b[0, i] * (g_a[0] - g_b[0]) + b[1, i] * (g_a[1] - g_b[1])
-                           + b[2, i] * (g_a[2] - g_b[2]))
+                qdd[i] -= (b[0, i] * (forces[1, 0] - forces[0, 0])
+                           + b[1, i] * (forces[1, 1] - forces[0, 1])
+                           + b[2, i] * (forces[1, 2] - forces[0, 2]))
             e += 1
-        ng = groups.n_groups[step]
-        if done == 0:
-            its, loaded = _modal_step(
-                q, qd, qdd, pst, ops.c0, ops.c1, ops.c2, ops.y_force, ops.y_inertial,
-                ops.inv_khat, ops.z, ops.s, ops.t, ops.coefficients, ops.h, ra, om, model, law,
-                ng, groups.floats[step], groups.ints[step], groups.cell_z[step],
-                groups.cell_length[step], groups.regular_z, groups.regular_length, memory, y,
-                work, loaded)
-        else:
-            r_ = sub_steps - done - 1
-            its, loaded = _modal_step(
-                q, qd, qdd, pst, table.c0[r_], table.c1[r_], table.c2[r_],
-                table.y_force[r_], table.y_inertial[r_], table.inv_khat[r_], table.z[r_],
-                table.s[r_], table.t[r_], table.coefficients[r_], table.h[r_], ra, om, model,
-                law, ng, groups.floats[step], groups.ints[step], groups.cell_z[step],
-                groups.cell_length[step], groups.regular_z, groups.regular_length, memory, y,
-                work, loaded)
-        iterations += abs(its)
-        converged = converged and its > 0
         if not converged:
             failures += 1
         # tooth pairs carrying load: a group is loaded when its central deflection, or its
         # most compressed cell, is positive
-        for qg in range(ng):
-            row = groups.floats[step, qg]
-            d = pst[0] + row[Q_LINE] * pst[1] + row[Q_ZMEAN] * pst[2] - row[Q_SEPARATION]
-            loaded_groups[qg] = 1 if d + abs(pst[2]) * row[Q_ZDEV] > 0.0 else 0
-        pairs = _pairs(ng, groups.ints[step], seen, loaded_groups)
-        row = out[step]
-        row[nm.OUT_TE_RAD] = work[40]
-        row[nm.OUT_DEFLECTION_M] = pst[0]
-        row[nm.OUT_FORCE_N] = pst[3]
-        row[nm.OUT_LOADED_CELLS] = loaded
-        row[nm.OUT_ACTIVE_CELLS] = groups.n_cells[step]
-        row[nm.OUT_TOOTH_PAIRS] = pairs
-        row[nm.OUT_ITERATIONS] = iterations
-        row[nm.OUT_PINION_ANGLE] = work[41]
-        row[nm.OUT_GEAR_ANGLE] = work[42]
-        row[nm.OUT_PINION_SPEED] = work[43]
-        row[nm.OUT_GEAR_SPEED] = work[44]
-        row[nm.OUT_CONVERGED] = 1.0 if converged else 0.0
+        g0 = start[step]
+        g1 = start[step + 1]
+        for qg in range(g0, g1):
+            row_f = groups.floats[qg]
+            d = pst[0] + row_f[Q_LINE] * pst[1] + row_f[Q_ZMEAN] * pst[2] - row_f[Q_SEPARATION]
+            loaded_groups[qg - g0] = 1 if d + abs(pst[2]) * row_f[Q_ZDEV] > 0.0 else 0
+        pairs = _pairs(g1 - g0, groups.ints[g0:g1], seen, loaded_groups)
+        row_o = out[step]
+        row_o[nm.OUT_TE_RAD] = work[40]
+        row_o[nm.OUT_DEFLECTION_M] = pst[0]
+        row_o[nm.OUT_FORCE_N] = pst[3]
+        row_o[nm.OUT_LOADED_CELLS] = loaded
+        row_o[nm.OUT_ACTIVE_CELLS] = groups.n_cells[step]
+        row_o[nm.OUT_TOOTH_PAIRS] = pairs
+        row_o[nm.OUT_ITERATIONS] = iterations
+        row_o[nm.OUT_PINION_ANGLE] = work[41]
+        row_o[nm.OUT_GEAR_ANGLE] = work[42]
+        row_o[nm.OUT_PINION_SPEED] = work[43]
+        row_o[nm.OUT_GEAR_SPEED] = work[44]
+        row_o[nm.OUT_CONVERGED] = 1.0 if converged else 0.0
+    int_scratch[int_scratch.shape[0] - 1] = loaded
     return failures
-

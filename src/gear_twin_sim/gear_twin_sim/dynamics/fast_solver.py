@@ -33,7 +33,7 @@ DAMPING_OFF_DIAGONAL = 1e-9
 
 
 def _pack(h: GroupHistory, groups: CellGroups) -> fk.GroupsIn:
-    return fk.GroupsIn(h.n_groups, h.floats, h.ints, h.n_cells, h.cell_z, h.cell_length,
+    return fk.GroupsIn(h.start, h.floats, h.ints, h.n_cells, h.cell_z, h.cell_length,
                        groups.regular_z, groups.regular_length)
 
 
@@ -112,15 +112,14 @@ class FastSolver:
         modal_force = phi.T @ system.force
         modal_inertial = phi.T @ inertial_load
         self.dt_s = dt_s
-        self.ops = fk.step_operators(lam, d, modal_force, modal_inertial, b, mean_moments, dt_s)
-        self.table = fk.sub_step_table(lam, d, modal_force, modal_inertial, b, mean_moments,
+        self.table = fk.operator_table(lam, d, modal_force, modal_inertial, b, mean_moments,
                                        dt_s)
         self.law = fk.ContactLaw(float(system.coefficient), float(system.offset),
                                  float(tolerance_m), int(max_iterations))
-        self.groups = CellGroups(system.mesh)
+        self.groups = CellGroups(system.mesh,
+                                 float(getattr(system.rig, 'mesh_stiffness_scale', 1.0)))
         width = system.mesh.max_cells
         self.memory = fk.group_memory(width)
-        self._buffer: GroupHistory | None = None
         self._scratch = fk.scratch_arrays(lam.size, width)
         self.q = np.zeros(lam.size)
         self.qd = np.zeros(lam.size)
@@ -164,22 +163,15 @@ class FastSolver:
         """
         angles = np.ascontiguousarray(angles_rad, dtype=float)
         steps = angles.shape[0]
-        if self._buffer is None or self._buffer.floats.shape[0] < steps:
-            self._buffer = GroupHistory.empty(max(steps, 1), self.system.mesh.max_cells)
-        h = self.groups.at(angles, self._buffer)
         ev_step, ev_sub, ev_angle = contact_instants(
             self.system.mesh, start_angle_rad, angles, nm.SUB_STEPS, time_of_angle, times_s,
             start_time_s)
-        if ev_angle.size:
-            offset = 1e-9 + 1e-14 * np.abs(ev_angle)
-            before = _pack(self.groups.at(ev_angle - offset), self.groups)
-            after = _pack(self.groups.at(ev_angle + offset), self.groups)
-        else:
-            before = after = _pack(self.groups.at(np.zeros(1)), self.groups)
+        # just before / after each instant, as mesh_coupling.contact_events
+        offset = 1e-9 + 1e-14 * np.abs(ev_angle)
+        h = self.groups.at(np.concatenate([angles, ev_angle - offset, ev_angle + offset]))
         out = np.empty((steps, nm.N_OUT))
         failures = fk.run_fast_steps(
-            self.q, self.qd, self.qdd, self.pst, self.ops, self.table, self.model, self.law,
+            self.q, self.qd, self.qdd, self.pst, self.table, self.model, self.law,
             np.ascontiguousarray(rigid_accel, float), np.ascontiguousarray(speed_rad_s, float),
-            _pack(h, self.groups), (ev_step, ev_sub, before, after), self.memory, out,
-            *self._scratch)
+            _pack(h, self.groups), ev_step, ev_sub, self.memory, out, *self._scratch)
         return out, int(failures)

@@ -327,7 +327,8 @@ def _solve3(j: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     nm._solve3(j, f, out)
 
 
-@nb.njit(cache=True, _nrt=False)
+# reassociation lets the modal loops' sums vectorise (a different summation order only)
+@nb.njit(cache=True, _nrt=False, fastmath={'reassoc', 'contract'})
 def _modal_step(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarray,
                 table: OperatorTable, r: int, ra: float, speed: float, model: ModalModel,
                 law: ContactLaw, n_groups: int, floats: np.ndarray, ints: np.ndarray,

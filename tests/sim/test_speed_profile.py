@@ -164,3 +164,14 @@ def test_twin_sim_node_refuses_a_bad_profile_at_start_up_in_one_line(ros_env):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr[-2000:]
     assert 'speed_profile point 1: speed must be in 0.5..100 Hz, got 150' in lines[0]
+
+
+def test_the_node_solver_parameter_reaches_the_simulation_and_is_checked():
+    from gear_twin_sim.dynamics.errors import ModelError
+    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+
+    values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'speed_profile': '0:20,2:40'}
+    assert simulation_config(values).solver == 'fast'
+    assert simulation_config({**values, 'solver': 'reference'}).solver == 'reference'
+    with pytest.raises(ModelError, match="solver must be one of fast, reference, got 'slow'"):
+        simulation_config({**values, 'solver': 'slow'})

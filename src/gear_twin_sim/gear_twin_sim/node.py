@@ -36,6 +36,9 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
         held after the last; speeds in the speed_hz range), e.g. ``0:10,6:50``; '' = none
         (constant speed_hz). Given, it replaces the scenario's speed and speed_hz.
     pit (str, default 'paper'): 'none', 'paper' or a pit TOML file.
+    solver (str, default 'fast'): the time integration, 'fast' (modal coordinates, grouped
+        contact cells) or 'reference' (the full-DOF Newmark loop); not part of the scenario,
+        it applies with or without a scenario file; changing it rebuilds the twin.
     encoder_imperfections (str, default ''): JSON object of EncoderImperfections fields.
     seed (int, 0..2**31-1, default 0): scenario seed.
     duration_s (float, 0..1e7, default 0): stop stepping after this simulated time (0: never).
@@ -86,6 +89,7 @@ from gear_twin_sim.scenario import (
 )
 from gear_twin_sim.simulation import (
     MAX_DURATION_S,
+    SOLVERS,
     Simulation,
     SimulationConfig,
     scenario_name,
@@ -106,7 +110,9 @@ OVERRIDE_DEFAULTS: dict[str, object] = {
     'gear_file': '', 'rig_file': '', 'load_stage': 7, 'pinion_torque_nm': 0.0, 'speed_hz': 30.0,
     'pit': 'paper', 'encoder_imperfections': '', 'seed': 0, 'speed_profile': ''}
 OVERRIDE_PARAMETERS = tuple(OVERRIDE_DEFAULTS)
-SCENARIO_PARAMETERS = ('scenario_file', *OVERRIDE_PARAMETERS)
+#: Parameters of the simulation that are not part of the scenario (always applied).
+SOLVER_DEFAULTS: dict[str, object] = {'solver': 'fast'}
+SCENARIO_PARAMETERS = ('scenario_file', *OVERRIDE_PARAMETERS, *SOLVER_DEFAULTS)
 
 
 def new_twin(values: dict[str, object], given: set[str] | None = None) -> Simulation:
@@ -164,7 +170,10 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
     for name, key in (('gear_file', 'gear_pair_file'), ('rig_file', 'rig_file')):
         if name in given and str(values[name]):
             changes[key] = str(values[name])
-    return config_of_scenario(with_overrides(base, **changes))
+    solver = str(values.get('solver', SOLVER_DEFAULTS['solver']))
+    if solver not in SOLVERS:
+        raise ModelError(f'solver must be one of {", ".join(SOLVERS)}, got {solver!r}')
+    return config_of_scenario(with_overrides(base, **changes), solver=solver)
 
 
 class TwinSimNode(Node):
@@ -188,6 +197,8 @@ class TwinSimNode(Node):
         declare(self, 'speed_profile', d['speed_profile'],
                 "pinion speed against time, T:F,T:F,... s:Hz ('': constant speed_hz)")
         declare(self, 'pit', d['pit'], "pit scenario: none, paper or a TOML file")
+        declare(self, 'solver', SOLVER_DEFAULTS['solver'],
+                "time integration: 'fast' or 'reference'")
         declare(self, 'encoder_imperfections', d['encoder_imperfections'],
                 'JSON of EncoderImperfections fields')
         declare(self, 'seed', d['seed'], 'scenario seed', low=0, high=MAX_SEED)

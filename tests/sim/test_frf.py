@@ -120,3 +120,21 @@ def test_frf_command_refuses_bad_input_in_one_line(argv: list[str], capsys) -> N
     assert main(['frf', *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith('gear-twin-sim frf: error:') and '\n' not in err
+
+
+def test_mesh_stiffness_scale_doubles_the_averaged_mesh_stiffness(
+        rig_system: DynamicSystem) -> None:
+    # [mesh] stiffness_scale s divides every cell's linear and Lundberg compliance by s: at
+    # the same load per cell (equal sharing, unmodified flanks) the tangent stiffness is s x
+    from dataclasses import replace
+
+    stiff = DynamicSystem(replace(rig_system.rig, mesh_stiffness_scale=2.0), rig_system.mesh,
+                          rig_system.pinion_torque_nm)
+    ratio = stiff.mean_mesh_moments()[0, 0] / rig_system.mean_mesh_moments()[0, 0]
+    assert ratio == pytest.approx(2.0, rel=2e-3)
+    # the 0.9 kHz peak's mode (mesh share rho = 0.16) rises, at most as sqrt(1 + rho (s - 1))
+    # (Rayleigh quotient of the old shape)
+    f = np.geomspace(300.0, 3000.0, 800)
+    soft = frf_peaks(f, np.abs(te_frf(rig_system, None, f)))[0]['frequency_hz']
+    hard = frf_peaks(f, np.abs(te_frf(stiff, None, f)))[0]['frequency_hz']
+    assert 1.02 * soft < hard < 1.1 * soft

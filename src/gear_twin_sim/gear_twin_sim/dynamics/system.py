@@ -75,6 +75,10 @@ class DynamicSystem:
         self.rigid_mode = rigid_body_mode(n, self.rig.pinion_shaft_nodes,
                                           self.rig.gear_shaft_nodes, self.ratio)
         self.coefficient, self.offset = contact_law(self.mesh, self.lundberg)
+        #: the rig's [mesh] stiffness_scale: cells this many times stiffer (calibration)
+        self.mesh_stiffness_scale = float(getattr(self.rig, 'mesh_stiffness_scale', 1.0))
+        if self.mesh_stiffness_scale != 1.0:
+            self.coefficient /= self.mesh_stiffness_scale
         self.output_dofs = np.array([
             node_dofs(self.rig.pinion_node)[THETA], node_dofs(self.rig.gear_node)[THETA],
             node_dofs(self.rig.pinion_encoder_node)[THETA],
@@ -148,8 +152,16 @@ class DynamicSystem:
         return x[..., self.output_dofs[0]] + self.ratio * x[..., self.output_dofs[1]]
 
     def cells(self, angles_rad: np.ndarray, out: CellHistory | None = None) -> CellHistory:
-        """Return the packed potential cells at the rigid-body angles."""
-        return cell_history(self.mesh, angles_rad, out)
+        """Return the packed potential cells at the rigid-body angles.
+
+        With a mesh stiffness scale s != 1 the cells' linear compliance is divided by s (and
+        the Lundberg coefficient, in ``__post_init__``): a cell carries about s times the
+        load at the same approach.
+        """
+        history = cell_history(self.mesh, angles_rad, out)
+        if self.mesh_stiffness_scale != 1.0:
+            history.compliance[...] /= self.mesh_stiffness_scale
+        return history
 
     def solve_contact(self, history: CellHistory, step: int, p: np.ndarray, target: np.ndarray,
                       s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:

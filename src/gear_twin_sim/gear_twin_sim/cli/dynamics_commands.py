@@ -76,6 +76,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='JSON object of encoder imperfections of both encoders, the keys of '
                           'twin_sim_node\'s encoder_imperfections parameter, e.g. '
                           '\'{"eccentricity_rad": 3e-4}\' (default: the scenario\'s, ideal)')
+    sim.add_argument('--solver', default='fast', metavar='{fast,reference}',
+                     help='time integration: fast (modal coordinates, grouped contact cells; '
+                          'the default) or reference (the 36-DOF Newmark loop it is checked '
+                          'against, docs/performance.md)')
     sim.add_argument('--out', required=True, help='output bag directory (must not exist)')
     sim.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
     sim.add_argument('--json', action='store_true', help='print one JSON object')
@@ -247,7 +251,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists():
         raise ValueError(f'--out {out} already exists; choose a new bag directory')
-    sim = Simulation(simulation_config(scenario, time_step_s=args.dt))
+    sim = Simulation(simulation_config(scenario, time_step_s=args.dt, solver=args.solver))
     chunks = max(1, math.ceil(args.duration / CHUNK_S - 1e-9))
     bar = None
     if not args.no_progress and args.duration > PROGRESS_MIN_S:

@@ -92,7 +92,9 @@ def _free_end(shaft_name: str, disk_name: str) -> tuple[float, float]:
     return inertia, shear * polar / length
 
 
-def test_f_e2_twists_each_free_shaft_end_by_the_torque_that_accelerates_the_inertia_beyond_it():
+@pytest.mark.parametrize('solver', ['fast', 'reference'])
+def test_f_e2_twists_each_free_shaft_end_by_the_torque_that_accelerates_the_inertia_beyond_it(
+        solver):
     f0, f1, ramp = 20.0, 40.0, 1.0
     alpha = 2.0 * math.pi * (f1 - f0) / ramp  # pinion rad/s^2
     ratio = 24 / 16
@@ -103,7 +105,7 @@ def test_f_e2_twists_each_free_shaft_end_by_the_torque_that_accelerates_the_iner
     expected = -j_p * alpha / k_p + ratio * (j_g * alpha / ratio) / k_g
     shifts = []
     for profile in (((0.0, 30.0), (ramp, 30.0)), ((0.0, f0), (ramp, f1))):
-        steps = _sim(profile).advance(0.8).steps
+        steps = _sim(profile, solver=solver).advance(0.8).steps
         inside = steps.time_s > 0.05
         shifts.append(np.mean(steps.encoder_te_rad[inside] - steps.te_rad[inside]))
     assert abs(shifts[0]) < 0.05 * abs(expected)  # no mean twist at a constant speed
@@ -149,7 +151,9 @@ def test_a_run_up_chunked_gives_the_one_long_run():
 
 
 def test_the_gyroscopic_term_acts_at_a_varying_speed_with_operators_per_speed_bin():
-    runup = _sim(((0.0, 10.0), (0.05, 30.0)))
+    # the full-DOF Newmark loop builds its operators per speed bin (the fast solver in modal
+    # coordinates takes the speed of every step)
+    runup = _sim(((0.0, 10.0), (0.05, 30.0)), solver='reference')
     assert runup.gyroscopic is not None
     assert np.allclose(runup.gyroscopic, -runup.gyroscopic.T)  # skew: it does no work
     runup.advance(0.06)

@@ -468,9 +468,6 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     names = [p.name for p in free]
     if len(set(names)) != len(names):
         raise CalibrationError(f'a parameter is free twice: {names}')
-    if 'mesh_stiffness_scale' in names and iterations > 0:
-        raise CalibrationError('mesh_stiffness_scale is read by the surrogate only, not yet by '
-                               'the time-domain model: free it with --iterations 0')
     features = [bag_features(b, force) for b in bags]
     check_same_pair(features)
     rig_name = rig_file or DEFAULT_RIG

@@ -6,6 +6,7 @@ events) are advanced in alternating chunks in this one process, so the other job
 machine load both alike; the CPU-time factor (simulated s per CPU s of this process) is the
 less disturbed figure.
 Reproduce: .venv/bin/python benchmarks/runup_speed.py [--duration 5] [--chunk-s 0.25]
+[--solver fast|reference]
 """
 
 from __future__ import annotations
@@ -23,13 +24,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=5.0, help='simulated s per run')
     parser.add_argument('--chunk-s', type=float, default=0.25, help='simulated s per chunk')
+    parser.add_argument('--solver', default='fast', help="'fast' (default) or 'reference'")
     args = parser.parse_args()
     base = healthy_scenario()
     sims = {
         'constant_30hz': Simulation(simulation_config(
-            with_overrides(base, pinion_speed_hz=30.0))),
+            with_overrides(base, pinion_speed_hz=30.0), solver=args.solver)),
         'run_up_10_50hz': Simulation(simulation_config(
-            with_overrides(base, speed_profile=((0.0, 10.0), (args.duration, 50.0))))),
+            with_overrides(base, speed_profile=((0.0, 10.0), (args.duration, 50.0))),
+            solver=args.solver)),
     }
     wall = dict.fromkeys(sims, 0.0)
     cpu = dict.fromkeys(sims, 0.0)
@@ -45,6 +48,7 @@ def main() -> None:
     runup = sims['run_up_10_50hz']
     result = {
         'case': 'FZG C, load stage 7, healthy; constant 30 Hz vs 10 -> 50 Hz run-up',
+        'solver': args.solver,
         'simulated_s': done,
         'real_time_factor': {k: done / v for k, v in wall.items()},
         'cpu_real_time_factor': {k: done / v for k, v in cpu.items()},

@@ -475,7 +475,10 @@ def check_edges(
         measured[f'{shaft}_speed_hz'] = rate.edges_per_s / lines[shaft]
         measured[f'{shaft}_edges_per_s'] = rate.edges_per_s
         start = (first_index or {}).get(shaft, _first_index(stream))
-        windows = speed_windows(ticks, counter, timer_hz, lines[shaft], start, found_intervals)
+        # at a constant configured speed a stream of under two revolutions is one window, the
+        # whole-record rate (te_node's batches): nothing to add
+        windows = (speed_windows(ticks, counter, timer_hz, lines[shaft], start, found_intervals)
+                   if not schedule.is_constant or ticks.size > 2 * lines[shaft] else None)
         if windows is not None:
             measured[f'{shaft}_speed_min_hz'] = float(windows.speed_hz.min())
             measured[f'{shaft}_speed_max_hz'] = float(windows.speed_hz.max())

@@ -22,6 +22,7 @@ index still counts from the stream start, ``EdgeBatch.first_index``). Pure numpy
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,7 +54,7 @@ class SpeedSchedule:
         table = np.asarray(profile, dtype=float)
         return cls(table[:, 0].copy(), table[:, 1].copy())
 
-    @property
+    @cached_property
     def is_constant(self) -> bool:
         """True when the configured speed never changes."""
         return bool(np.all(self.speeds_hz == self.speeds_hz[0]))

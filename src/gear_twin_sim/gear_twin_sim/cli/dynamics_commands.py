@@ -184,7 +184,7 @@ def _print_campbell(args: argparse.Namespace, system, load_stage: int, torque: f
     print(f'load stage {load_stage}, pinion torque {torque} N m, damped gyroscopic modes '
           f'(frequency |lambda|/2 pi, Hz; F forward, B backward whirl; mesh share)')
     print('   mode ' + ''.join(f'{f:>10.1f} Hz  ' for f in speeds))
-    for i in range(runs[0].frequency_hz.size):
+    for i in range(min(run.frequency_hz.size for run in runs)):  # overdamped modes drop out
         cells = []
         for run in runs:
             tag = {'forward': 'F', 'backward': 'B', None: ' '}[run.whirl()[i]]

@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from gear_twin_validation.doc_sections import generated_sections, write_section
 from gear_twin_validation.errors import ValidationError
 
 REGENERATE = ('.venv/bin/gear-diagnostics paper --out out/paper && '
@@ -292,9 +293,8 @@ def write_report(out_dir: str | Path, doc: str | Path = 'docs/validation.md',
     roundtrip = measured_log_roundtrip(out, result['code_version'])
     drift = healthy_drift(out, result['code_version'], sorted(int(k) for k in result['esd']))
     text = _document(result, fig_link, roundtrip, drift)
-    if doc_path.exists():
-        kept = _false_alarm_block(doc_path.read_text())
-        if kept:
+    if doc_path.exists():  # the sections other commands write stay, in their order
+        for kept in generated_sections(doc_path.read_text()):
             text = text.rstrip('\n') + '\n\n' + kept + '\n'
     doc_path.parent.mkdir(parents=True, exist_ok=True)
     doc_path.write_text(text)
@@ -500,27 +500,12 @@ FALSE_ALARM_BEGIN = '<!-- false-alarm table: written by gear-diagnostics sweep -
 FALSE_ALARM_END = '<!-- end of the false-alarm table -->'
 
 
-def _false_alarm_block(text: str) -> str | None:
-    """The false-alarm section of a document (markers included), or None."""
-    start, end = text.find(FALSE_ALARM_BEGIN), text.find(FALSE_ALARM_END)
-    if start < 0 or end < start:
-        return None
-    return text[start:end + len(FALSE_ALARM_END)]
-
-
 def write_false_alarm_section(summary: dict[str, Any], doc: str | Path) -> Path:
     """Write (or replace) the false-alarm section of ``doc`` (``false_alarms.false_alarm_summary``).
 
     The section lies between FALSE_ALARM_BEGIN and FALSE_ALARM_END; without them it is appended.
     """
-    path = Path(doc)
-    text = path.read_text() if path.exists() else ''
-    block = '\n'.join([FALSE_ALARM_BEGIN, *false_alarm_markdown(summary), FALSE_ALARM_END])
-    old = _false_alarm_block(text)
-    text = text.replace(old, block) if old else text.rstrip('\n') + '\n\n' + block + '\n'
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path
+    return write_section(doc, FALSE_ALARM_BEGIN, FALSE_ALARM_END, false_alarm_markdown(summary))
 
 
 def _fmt_opt(value: float | None) -> str:

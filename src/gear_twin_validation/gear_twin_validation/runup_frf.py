@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from gear_twin_validation import doc_sections
 from gear_twin_validation.errors import ValidationError
 
 #: a resonance agrees with the model when it lies within this of an frf peak
@@ -244,20 +245,6 @@ def section_markdown(result: dict[str, Any], figure: str, command: str) -> list[
     return lines
 
 
-def write_section(lines: list[str], doc: str | Path) -> Path:
-    """Write (or replace) the run-up section of ``doc`` between its markers (else append)."""
-    path = Path(doc)
-    text = path.read_text() if path.exists() else ''
-    block = '\n'.join([SECTION_BEGIN, *lines, SECTION_END])
-    start, end = text.find(SECTION_BEGIN), text.find(SECTION_END)
-    if 0 <= start < end:
-        text = text[:start] + block + text[end + len(SECTION_END):]
-    else:
-        text = text.rstrip('\n') + '\n\n' + block + '\n'
-    path.write_text(text)
-    return path
-
-
 def _jsonable(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _jsonable(v) for k, v in value.items()}
@@ -300,8 +287,9 @@ def main(argv: list[str] | None = None) -> int:
                 figure = str(Path(args.plot).resolve().relative_to(doc_dir))
             except ValueError:
                 figure = str(Path(args.plot).resolve())
-        write_section(section_markdown(result, figure, args.command or ' '.join(sys.argv)),
-                      args.doc)
+        doc_sections.write_section(
+            args.doc, SECTION_BEGIN, SECTION_END,
+            section_markdown(result, figure, args.command or ' '.join(sys.argv)))
     if args.json:
         brief = {k: v for k, v in result.items() if k not in ('frf',)}
         brief['tracks'] = [{k: v for k, v in t.items()

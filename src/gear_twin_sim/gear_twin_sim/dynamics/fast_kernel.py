@@ -19,8 +19,8 @@ coordinates:
   Delta_bar (one Lundberg solve per group, not per cell). A group whose spread exceeds
   SPREAD_LIMIT of Delta_bar (partly loaded lines, line ends, tilted pitted lines) is
   evaluated cell by cell with the mesh core's law (lundberg.cell_load).
-- Gyroscopic coupling, when given: the force -Omega1(t) G_q q' (G_q = Phi^T G1 Phi, its
-  non-zero entries) at the step end uses the velocity extrapolated from the step start
+- Gyroscopic coupling, when given: the force -Omega1(t) G_q q' (G_q = Phi^T G1 Phi, dense
+  on the modes it couples) at the step end uses the velocity extrapolated from the step start
   (q' + h q''), with the exact speed of each step: this keeps the modal update diagonal, at
   an error of O(h^2) in that force (the reference takes it implicitly with the operators of
   a 1 Hz speed bin; the run-up of the accuracy test compares both).
@@ -65,7 +65,7 @@ def scratch_arrays(modes: int, max_groups: int) -> tuple[np.ndarray, np.ndarray]
     """Return the float and int scratch arrays `run_fast_steps` works in."""
     ints = np.zeros(2 * max(max_groups, 1) + 1, np.int64)
     ints[-1] = -1  # no step before: the first contact solve takes at least two iterations
-    return np.zeros(modes + WORK_SIZE + 27), ints
+    return np.zeros(3 * modes + WORK_SIZE + 27), ints
 
 
 class StepOperators(NamedTuple):
@@ -89,9 +89,8 @@ class ModalModel(NamedTuple):
 
     b: np.ndarray          # (3, m) U^T Phi
     mean_moments: np.ndarray  # (3, 3) G_m
-    gyro_rows: np.ndarray     # Phi^T G1 Phi (m x m, skew) as (row, column, value) triplets
-    gyro_cols: np.ndarray
-    gyro_values: np.ndarray
+    gyro_modes: np.ndarray    # the modes G_q = Phi^T G1 Phi couples (k,)
+    gyro_block: np.ndarray    # G_q on them (k x k, skew; dense: the loop vectorises)
     has_gyroscopic: bool
     outputs: np.ndarray    # (3, m) rows of Phi: TE (theta2 + ratio theta5), pinion, gear enc.
 
@@ -363,28 +362,28 @@ def _modal_step(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarray,
     pt0 = 0.0
     pt1 = 0.0
     pt2 = 0.0
+    # gyroscopic force Omega1 G_q q' at the step end, q' extrapolated from the step start
+    # (force stays 0 without the term: the scratch is zeroed once)
+    force_g = y[m:2 * m]
+    if model.has_gyroscopic:
+        modes = model.gyro_modes
+        block = model.gyro_block
+        kk = modes.shape[0]
+        vp = y[2 * m:2 * m + kk]
+        for a in range(kk):
+            vp[a] = qd[modes[a]] + h * qdd[modes[a]]
+        for a in range(kk):
+            acc = 0.0
+            for c in range(kk):
+                acc += block[a, c] * vp[c]
+            force_g[modes[a]] = speed * acc
     for i in range(m):
-        yi = c0[i] * q[i] + c1[i] * qd[i] + c2[i] * qdd[i] + y_force[i] + ra * y_inertial[i]
+        yi = (c0[i] * q[i] + c1[i] * qd[i] + c2[i] * qdd[i] + y_force[i] + ra * y_inertial[i]
+              - force_g[i] * inv_khat[i])
         y[i] = yi
         pt0 += b[0, i] * yi
         pt1 += b[1, i] * yi
         pt2 += b[2, i] * yi
-    if model.has_gyroscopic and speed != 0.0:
-        # -Omega1 G_q q' at the step end, q' extrapolated from the step start
-        rows = model.gyro_rows
-        cols = model.gyro_cols
-        vals = model.gyro_values
-        for k in range(vals.shape[0]):
-            i = rows[k]
-            j = cols[k]
-            y[i] -= speed * vals[k] * (qd[j] + h * qdd[j]) * inv_khat[i]
-        pt0 = 0.0
-        pt1 = 0.0
-        pt2 = 0.0
-        for i in range(m):
-            pt0 += b[0, i] * y[i]
-            pt1 += b[1, i] * y[i]
-            pt2 += b[2, i] * y[i]
     pt[0] = pt0
     pt[1] = pt1
     pt[2] = pt2
@@ -526,11 +525,12 @@ def run_fast_steps(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarr
     steps = out.shape[0]
     n_events = event_step.shape[0]
     sub_steps = table.h.shape[0]
-    y = scratch[0:m]
-    work = scratch[m:m + WORK_SIZE]
-    forces = scratch[m + WORK_SIZE:m + WORK_SIZE + 6].reshape((2, 3))
-    moments = scratch[m + WORK_SIZE + 6:m + WORK_SIZE + 24].reshape((2, 3, 3))
-    pvec = scratch[m + WORK_SIZE + 24:m + WORK_SIZE + 27]
+    y = scratch[0:3 * m]
+    work = scratch[3 * m:3 * m + WORK_SIZE]
+    rest = 3 * m + WORK_SIZE
+    forces = scratch[rest:rest + 6].reshape((2, 3))
+    moments = scratch[rest + 6:rest + 24].reshape((2, 3, 3))
+    pvec = scratch[rest + 24:rest + 27]
     width = (int_scratch.shape[0] - 1) // 2
     seen = int_scratch[0:width]
     loaded_groups = int_scratch[width:2 * width]

@@ -101,13 +101,15 @@ class FastSolver:
         b = np.ascontiguousarray(system.basis.T @ phi)
         gq = np.zeros((lam.size, lam.size)) if gyroscopic is None else \
             phi.T @ gyroscopic @ phi
-        rows, cols = np.nonzero(np.abs(gq) > GYRO_ZERO * max(np.abs(gq).max(), 1e-300))
+        coupled = np.flatnonzero(np.any(
+            np.abs(gq) > GYRO_ZERO * max(np.abs(gq).max(), 1e-300), axis=1))
         dofs = system.output_dofs
         outputs = np.stack([phi[dofs[0]] + system.ratio * phi[dofs[1]], phi[dofs[2]],
                             phi[dofs[3]]])
         self.model = fk.ModalModel(b, np.ascontiguousarray(mean_moments),
-                                   rows.astype(np.int64), cols.astype(np.int64),
-                                   np.ascontiguousarray(gq[rows, cols]), rows.size > 0,
+                                   coupled.astype(np.int64),
+                                   np.ascontiguousarray(gq[np.ix_(coupled, coupled)]),
+                                   coupled.size > 0,
                                    np.ascontiguousarray(outputs))
         modal_force = phi.T @ system.force
         modal_inertial = phi.T @ inertial_load

@@ -112,6 +112,51 @@ def test_f_e2_twists_each_free_shaft_end_by_the_torque_that_accelerates_the_iner
     assert shifts[1] - shifts[0] == pytest.approx(expected, rel=0.05)
 
 
+def _rigid_inertia_about_the_pinion() -> float:
+    """J = sum of the polar inertias, the gear shaft's divided by (Z2/Z1)^2 (rig file alone)."""
+    material = RIG['material']
+    z = RIG['nodes']['z_m']
+    ratio = 24 / 16
+    gear_nodes = set(RIG['shaft_nodes']['gear'])
+
+    def scale(node: int) -> float:
+        return 1.0 / ratio**2 if node in gear_nodes else 1.0
+
+    total = 0.0
+    for disk in RIG['disks']:
+        if 'polar_inertia_kg_m2' in disk:
+            polar = disk['polar_inertia_kg_m2']
+        else:  # a cylinder: rho pi w (D^4 - d^4) / 32
+            polar = material['density_kg_m3'] * math.pi * disk['width_m'] * (
+                disk['outer_diameter_m'] ** 4 - disk.get('inner_diameter_m', 0.0) ** 4) / 32.0
+        total += polar * scale(disk['node'])
+    for shaft in RIG['shafts']:
+        length = abs(z[shaft['node_j'] - 1] - z[shaft['node_i'] - 1])
+        polar = material['density_kg_m3'] * math.pi * shaft['outer_diameter_m'] ** 4 / 32.0
+        total += polar * length * scale(shaft['node_i'])
+    return total
+
+
+def test_the_speed_control_supplies_the_inertial_torque_so_the_motor_spring_takes_no_twist():
+    # without the motor's torque the whole rig's inertial torque J alpha would twist the soft
+    # speed-control spring by J alpha / k: compare the slow part of the pinion encoder's
+    # elastic angle of a run-up with that of a constant-speed run
+    alpha = 2.0 * math.pi * 10.0 / 0.1
+    motor = next(s['stiffness_nm_per_rad'] for s in RIG['torsional_springs']
+                 if 'node_b' not in s)
+    twist_without = _rigid_inertia_about_the_pinion() * alpha / motor
+    assert twist_without > 1.0  # rad: 6.9e-3 kg m^2 x 628 rad/s^2 / 2 N m/rad
+    runup = _sim(((0.0, 20.0), (0.1, 30.0))).advance(0.4).steps
+    steady = _sim(((0.0, 30.0), (1.0, 30.0))).advance(0.4).steps
+    for lo, hi in ((0.05, 0.1), (0.3, 0.4)):
+        means = []
+        for steps in (runup, steady):
+            inside = (steps.time_s > lo) & (steps.time_s < hi)
+            means.append(np.mean(steps.pinion_encoder_angle_rad[inside]
+                                 - steps.pinion_angle_rad[inside]))
+        assert abs(means[0] - means[1]) < 1e-3 * twist_without
+
+
 def test_a_profile_held_at_its_last_value_ends_like_a_constant_speed_run():
     ramp, f1, end = 0.1, 30.0, 0.6
     runup = _sim(((0.0, 20.0), (ramp, f1))).advance(end).steps

@@ -66,6 +66,8 @@ BAG_DIR = 'run'
 CHUNK_S = 0.1
 #: Scenarios advanced together in one batched run (where gear_twin_sim offers it).
 BATCH_SIZE = 8
+#: Groups per local pool worker at least, when the batch size is chosen (default_batch_size).
+TASKS_PER_WORKER = 4
 # Encoder imperfections of the sensitivity study (docs/diagnostics.md "Robustness" values).
 RIG_IMPERFECTIONS = (('eccentricity_rad', 3e-4), ('graduation_error_rms_rad', 1e-5))
 #: Encoder presets of ``gear-diagnostics sweep --imperfections``: ideal disks, the sensitivity
@@ -652,6 +654,21 @@ def batch_groups(todo: Sequence[Scenario], batch_size: int) -> list[tuple[Scenar
     return sorted(groups, key=lambda g: -max(_cost(s) for s in g) * len(g))
 
 
+def default_batch_size(scenarios: int, workers: int | None) -> int:
+    """Scenarios per batched run when none is asked for.
+
+    1 without a batched run in gear_twin_sim. On a local pool the groups are kept small
+    enough that each worker gets at least TASKS_PER_WORKER of them (a few large groups would
+    leave a worker idle at the end); in one process (``workers`` 1) or on Dask (``workers``
+    None: the cluster's size is not known here) `BATCH_SIZE`.
+    """
+    if not batch_available():
+        return 1
+    if workers is None or workers <= 1:
+        return BATCH_SIZE
+    return max(1, min(BATCH_SIZE, math.ceil(scenarios / (workers * TASKS_PER_WORKER))))
+
+
 def batch_available() -> bool:
     """True when gear_twin_sim offers the batched run (scenarios advanced together)."""
     return _batch_class() is not None
@@ -785,8 +802,8 @@ def simulate_scenarios(
         workers: local pool size (None: the machine's cores; 1: in this process).
         scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
         show_progress: tqdm progress bar on stderr.
-        batch_size: scenarios per batched run (None: `BATCH_SIZE` where gear_twin_sim offers
-            the batched run, else 1; 1: one `Simulation` per scenario).
+        batch_size: scenarios per batched run (None: `default_batch_size`; 1: one
+            `Simulation` per scenario).
 
     Returns:
         The ``done.json`` object of every scenario (``reused`` true for the cached ones).
@@ -798,12 +815,13 @@ def simulate_scenarios(
     cache = str(Path(cache_dir).resolve())
     Path(cache).mkdir(parents=True, exist_ok=True)
     todo = _with_counterparts(scenarios, baseline)
-    if batch_size is None:
-        batch_size = BATCH_SIZE if batch_available() else 1
+    workers = workers or os.cpu_count() or 1
     results = [r for r in (_cached(s, cache, version) for s in todo) if r is not None]
     cached = {r['key'] for r in results}
-    groups = batch_groups([s for s in todo if scenario_key(s, version) not in cached],
-                          batch_size) if len(cached) < len(todo) else []
+    new = [s for s in todo if scenario_key(s, version) not in cached]
+    if batch_size is None:
+        batch_size = default_batch_size(len(new), None if scheduler is not None else workers)
+    groups = batch_groups(new, batch_size) if new else []
     batched = batch_size > 1
     bar = None
     if show_progress:
@@ -820,8 +838,7 @@ def simulate_scenarios(
         if not groups:
             pass
         elif scheduler is None:
-            results += _run_local(groups, cache, version, workers or os.cpu_count() or 1,
-                                  batched, progress)
+            results += _run_local(groups, cache, version, workers, batched, progress)
         else:
             results += _run_dask(groups, cache, version, scheduler, batched, progress)
     finally:
@@ -854,8 +871,8 @@ def run_sweep(
         workers: local pool size (None: the machine's cores; 1: in this process).
         scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
         show_progress: tqdm progress bar on stderr.
-        batch_size: scenarios per batched run (None: `BATCH_SIZE` where gear_twin_sim offers
-            the batched run, else 1; 1: one `Simulation` per scenario).
+        batch_size: scenarios per batched run (None: `default_batch_size`; 1: one
+            `Simulation` per scenario).
 
     Returns:
         The analysed records and the table path.

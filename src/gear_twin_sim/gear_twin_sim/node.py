@@ -49,7 +49,9 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     wait_for_subscribers_s (float, default 10): longest such wait, s.
     start_delay_s (float, default 0): extra wait after that, s, so that the rest of the graph
         (a recorder of TE and diagnoses) is connected too.
-    exit_when_done (bool, default false): end the process once duration_s is simulated.
+    exit_when_done (bool, default false): end the process once duration_s is simulated
+        (exit 0), or when the twin stops on an error before (status ERROR, one log line,
+        exit 2); without it the node stays up with the ERROR status.
 """
 
 from __future__ import annotations
@@ -359,10 +361,13 @@ class TwinSimNode(Node):
         """Advance one batch and publish its edges, ground truth and (if needed) /clock."""
         try:
             chunk = sim.advance(self.batch_s)
-        except (ModelError, SolverError) as exc:
+        except (GearTwinSimError, SolverError) as exc:  # the model, solver or encoder model
             self.last_error = f'solver stopped: {exc}'
             self.get_logger().error(self.last_error)
             self.sim = None
+            if self.exit_when_done:  # a run that cannot finish ends: status ERROR, exit 2
+                self.publish_status()
+                raise SystemExit(2) from None
             return
         for name, batch in chunk.edges.items():
             self.edge_pubs[name].publish(codecs.encode_edges(batch))

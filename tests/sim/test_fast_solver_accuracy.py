@@ -86,7 +86,7 @@ def test_fast_solver_meets_the_accuracy_budget_at_constant_speed(name):
     diagnoses = {}
     for solver, (sim, chunk) in runs.items():
         config = sim.rig_config()
-        assert config.model['solver'] == solver
+        assert config.model.get('solver', 'reference') == solver
         te = reconstruct(chunk.edges['pinion'], chunk.edges['gear'], config).to_batch()
         diagnoses[solver] = analyze_te(te, config)
     fast, ref = diagnoses['fast'], diagnoses['reference']

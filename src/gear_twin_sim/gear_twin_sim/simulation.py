@@ -382,8 +382,11 @@ class Simulation:
             'loop_pretwist_rad': self.system.loop_pretwist_rad,
             'contact_tolerance_m': CONTACT_TOLERANCE_M,
             'true_te_decimation': cfg.true_te_decimation,
-            'solver': cfg.solver,
         }
+        if cfg.solver != 'reference':
+            # a reference-solver run keeps the model description of before (and of the bags
+            # made before the fast solver existed): no key means the reference solver
+            model['solver'] = cfg.solver
         if op.speed_profile:  # a constant-speed run keeps the model description of before
             model['modes'] = self._modes_list()
             model['modes_pinion_speed_hz'] = 0.5 * sum(

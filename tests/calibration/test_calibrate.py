@@ -157,3 +157,16 @@ def test_refused_bags_exit_2_with_one_line(measured, capsys, bags, message):
 def test_unknown_free_parameter_exits_2(measured, capsys):
     assert sim_main(['calibrate', str(measured['7_30']), '--free', 'stiffness=1:2']) == 2
     assert 'unknown parameter' in capsys.readouterr().err
+
+
+def test_paper_refuses_a_rig_that_does_not_load(tmp_path, capsys):
+    from gear_diagnostics.cli import main as diag_main
+
+    bad = tmp_path / 'bad_rig.toml'
+    bad.write_text('name = "no tables"\n')
+    for config in ('no_such_rig', str(bad)):
+        assert diag_main(['paper', '--config', config, '--out', str(tmp_path / 'p'),
+                          '--json']) == 2
+        err = capsys.readouterr().err
+        assert err.startswith('gear-diagnostics paper: error: --config')
+    assert not (tmp_path / 'p').exists()

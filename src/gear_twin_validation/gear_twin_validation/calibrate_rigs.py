@@ -4,7 +4,8 @@
 
 OUT_A and OUT_B are the ``--out`` folders of two ``gear-diagnostics paper`` runs (e.g. the
 packaged rig and ``--config fzg_rig_paper_emulation``, docs/calibration.md). The section lies
-between RIGS_BEGIN and RIGS_END; it is replaced in place, or appended.
+between RIGS_BEGIN and RIGS_END (``doc_sections``): it is replaced in place, or appended, and
+``gear-diagnostics report`` keeps it.
 """
 
 from __future__ import annotations
@@ -72,15 +73,15 @@ def claim_figures(result: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def section(a: dict[str, Any], b: dict[str, Any], a_dir: str, b_dir: str) -> str:
-    """The Markdown section (markers included) of two paper results."""
+def section(a: dict[str, Any], b: dict[str, Any], a_dir: str, b_dir: str) -> list[str]:
+    """The Markdown lines of the section (without its markers) of two paper results."""
     fa, fb = claim_figures(a), claim_figures(b)
     name_a, name_b = a.get('rig_file', 'fzg_rig'), b.get('rig_file', 'fzg_rig')
 
     def holds(result: dict[str, Any], claim: str) -> str:
         return '**yes**' if result['claims'][claim]['holds'] else '**no**'
 
-    lines = [RIGS_BEGIN, '', '## Two rigs side by side', '',
+    lines = ['', '## Two rigs side by side', '',
              f'The paper\'s claims on the packaged rig `{name_a}` and on `{name_b}`, the rig made '
              'to reproduce the paper\'s 2400 Hz mode at the price of non-physical seats and '
              'bearings (docs/calibration.md, "The paper-emulation rig"). Same runs as above '
@@ -91,17 +92,15 @@ def section(a: dict[str, Any], b: dict[str, Any], a_dir: str, b_dir: str) -> str
              f'.venv/bin/gear-diagnostics paper --no-sensitivity --config {name_b} --out {b_dir}',
              f'.venv/bin/python -m gear_twin_validation.calibrate_rigs {a_dir} {b_dir}',
              '```', '',
-             f'(`gear-diagnostics report` rewrites this page without this section: run the last '
-             f'line again after it.) Code versions `{a.get("code_version")}` and '
-             f'`{b.get("code_version")}`.', '',
+             f'Code versions `{a.get("code_version")}` and `{b.get("code_version")}`.', '',
              f'| claim | `{name_a}` | holds | `{name_b}` | holds |',
              '|---|---|---|---|---|']
     for claim in a['claims']:
         if claim in b['claims']:
             lines.append(f'| `{claim}` | {fa[claim]} | {holds(a, claim)} | {fb[claim]} | '
                          f'{holds(b, claim)} |')
-    lines += ['', RIGS_END]
-    return '\n'.join(lines)
+    lines.append('')
+    return lines
 
 
 def write_section(a_dir: str | Path, b_dir: str | Path, doc: str | Path) -> Path:
@@ -117,16 +116,10 @@ def write_section(a_dir: str | Path, b_dir: str | Path, doc: str | Path) -> Path
             raise ValidationError(f'{path} not found: run `gear-diagnostics paper --out '
                                   f'{folder}` first')
         results.append(json.loads(path.read_text()))
-    block = section(results[0], results[1], str(a_dir), str(b_dir))
-    doc_path = Path(doc)
-    text = doc_path.read_text() if doc_path.exists() else ''
-    start, end = text.find(RIGS_BEGIN), text.find(RIGS_END)
-    if start >= 0 and end > start:
-        text = text[:start] + block + text[end + len(RIGS_END):]
-    else:
-        text = text.rstrip('\n') + '\n\n' + block + '\n'
-    doc_path.write_text(text)
-    return doc_path
+    from gear_twin_validation.doc_sections import write_section as write_marked
+
+    return write_marked(doc, RIGS_BEGIN, RIGS_END,
+                        section(results[0], results[1], str(a_dir), str(b_dir)))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -175,3 +175,59 @@ def test_the_node_solver_parameter_reaches_the_simulation_and_is_checked():
     assert simulation_config({**values, 'solver': 'reference'}).solver == 'reference'
     with pytest.raises(ModelError, match="solver must be one of fast, reference, got 'slow'"):
         simulation_config({**values, 'solver': 'slow'})
+
+
+def test_a_ramp_too_steep_for_the_mesh_is_refused_with_the_shortest_ramp(tmp_path, capsys):
+    import tomllib
+    from importlib import resources
+
+    from gear_twin_sim.scenario import resolve
+
+    rig = tomllib.loads(resources.files('gear_twin_sim.data').joinpath('fzg_rig.toml')
+                        .read_text())
+    # J referred to the pinion: disks and shaft segments, the gear shaft's over (24/16)^2
+    rho = rig['material']['density_kg_m3']
+    z = rig['nodes']['z_m']
+    gear_nodes = set(rig['shaft_nodes']['gear'])
+    inertia = 0.0
+    for disk in rig['disks']:
+        polar = disk.get('polar_inertia_kg_m2')
+        if polar is None:
+            polar = rho * math.pi * disk['width_m'] * (
+                disk['outer_diameter_m'] ** 4 - disk.get('inner_diameter_m', 0.0) ** 4) / 32
+        inertia += polar / (1.5**2 if disk['node'] in gear_nodes else 1.0)
+    for shaft in rig['shafts']:
+        length = abs(z[shaft['node_j'] - 1] - z[shaft['node_i'] - 1])
+        polar = rho * math.pi * shaft['outer_diameter_m'] ** 4 / 32 * length
+        inertia += polar / (1.5**2 if shaft['node_i'] in gear_nodes else 1.0)
+    # half the stage-7 pinion torque (paper Table 2) may go to accelerating the rig
+    shortest = 2.0 * math.pi * 40.0 / (0.5 * 183.35 / inertia)  # s, for 10 -> 50 Hz
+    steep = with_overrides(healthy_scenario(), speed_profile=((0, 10), (0.9 * shortest, 50)))
+    with pytest.raises(ScenarioError) as err:
+        resolve(steep)
+    assert f'ramp over at least {shortest:.3g} s' in str(err.value)
+    assert str(err.value).startswith('[operating_point] speed_profile: point 1: 10 -> 50 Hz')
+    resolve(with_overrides(healthy_scenario(), speed_profile=((0, 10), (1.1 * shortest, 50))))
+    # a step in the profile, the same on the command line
+    capsys.readouterr()
+    assert sim_main(['simulate', '--speed-profile', '0:10,1e-9:50', '--duration', '0.01',
+                     '--no-progress', '--out', str(tmp_path / 'r')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'the mesh could unload' in err
+
+
+
+def test_twin_sim_node_stopped_mid_run_by_the_encoder_model_exits_2_without_a_traceback(
+        ros_env):
+    import subprocess
+
+    from gear_twin_bringup.graph import SIM, node_command
+
+    # a coast-down to 0.5 Hz at stage 7: the shafts' vibration turns a shaft backwards near
+    # the end, which the single-channel encoder model refuses
+    parameters = {'speed_profile': '0:30,1:0.5', 'pit': 'none', 'real_time': 'false',
+                  'duration_s': '2.0', 'exit_when_done': 'true'}
+    done = subprocess.run(node_command(SIM, None, parameters=parameters), env=ros_env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert 'Traceback' not in done.stderr and 'solver stopped: ' in done.stderr

@@ -666,6 +666,14 @@ def resolve(scenario: Scenario) -> Resolved:
     """
     rig = _named(scenario, 'rig', load_rig)
     gear = apply_scenario_faults(scenario, _named(scenario, 'gear_pair', load_gear_pair))
+    op = scenario.operating_point
+    if op.speed_profile:
+        from gear_twin_sim.validation import check_profile_acceleration, rigid_inertia_kg_m2
+
+        ratio = gear.pair.gear_teeth / gear.pair.pinion_teeth
+        check_profile_acceleration(op.speed_profile, rigid_inertia_kg_m2(rig, ratio),
+                                   op.torque_nm(), scenario.source.origin if scenario.source
+                                   else '')
     encoders = Encoders(
         replace(scenario.encoders.pinion, node=rig.pinion_encoder_node),
         replace(scenario.encoders.gear, node=rig.gear_encoder_node))

@@ -180,3 +180,54 @@ def load_rig(path: str | Path | None = None) -> RigModel:
     rig = load_rig_model(path)
     check_rig(rig, DEFAULT_RIG_NAME if path is None else str(path))
     return rig
+
+
+#: Largest share of the pinion torque that the rigid-body inertial torque of a speed profile
+#: may take (see check_profile_acceleration).
+MAX_INERTIAL_TORQUE_SHARE = 0.5
+
+
+def rigid_inertia_kg_m2(rig: RigModel, ratio: float) -> float:
+    """The rig's rigid-body inertia referred to the pinion shaft, J = R^T M R (kg m^2).
+
+    R is a unit pinion rotation with the gear shaft at -1/ratio (mesh_coupling.rigid_body_mode).
+    """
+    from gear_twin_sim.dynamics.mesh_coupling import rigid_body_mode
+
+    assembly = rig.assembly()
+    mode = rigid_body_mode(assembly.n_dofs, rig.pinion_shaft_nodes, rig.gear_shaft_nodes,
+                           ratio)
+    return float(mode @ assembly.mass @ mode)
+
+
+def check_profile_acceleration(profile: Iterable[tuple[float, float]], inertia_kg_m2: float,
+                               torque_nm: float, origin: str) -> None:
+    """Refuse a speed profile whose acceleration would reverse the torque in the mesh.
+
+    In a run-up the motor supplies the torque J alpha that accelerates the whole rig
+    (docs/dynamic_model.md 3a); part of it flows through the test mesh on top of the loop
+    torque T. Kept below half of T, the mesh stays loaded on its working flanks whatever the
+    split between the mesh and the loop spring; a steeper ramp (a step in the profile) could
+    unload or reverse the mesh, which the model (working flanks only, no back-flank contact)
+    cannot represent.
+
+    Raises:
+        ValueError (ScenarioError): naming the segment, its acceleration and the shortest ramp.
+    """
+    from gear_twin_sim.scenario import ScenarioError
+
+    points = list(profile)
+    limit = MAX_INERTIAL_TORQUE_SHARE * torque_nm / inertia_kg_m2  # rad/s^2
+    for i in range(1, len(points)):
+        (t0, f0), (t1, f1) = points[i - 1], points[i]
+        alpha = 2.0 * math.pi * abs(f1 - f0) / (t1 - t0)
+        if alpha > limit:
+            shortest = 2.0 * math.pi * abs(f1 - f0) / limit
+            where = f'{origin}: ' if origin else ''
+            raise ScenarioError(
+                f'{where}[operating_point] speed_profile: point {i}: {f0:g} -> {f1:g} Hz in '
+                f'{t1 - t0:g} s ({alpha:.3g} rad/s^2) needs an inertial torque of '
+                f'{inertia_kg_m2 * alpha:.3g} N m, more than {MAX_INERTIAL_TORQUE_SHARE:g} of '
+                f'the pinion torque {torque_nm:g} N m (the mesh could unload); ramp over at '
+                f'least {shortest:.3g} s')
+

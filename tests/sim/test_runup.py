@@ -37,10 +37,10 @@ def _analytic_angle(f0: float, f1: float, ramp_s: float, t: np.ndarray) -> np.nd
 
 @pytest.mark.parametrize(('f0', 'f1'), [(10.0, 30.0), (30.0, 10.0)])  # run-up, coast-down
 def test_a_rigid_structure_run_up_turns_the_encoders_by_the_integral_of_the_profile(f0, f1):
-    ramp = 0.3
+    ramp = 0.4  # 314 rad/s^2: within what the light load allows (validation)
     # a light load (5 N m) keeps the elastic part (mesh deflection, twist) to some 1e-5 rad
     sim = _sim(((0.0, f0), (ramp, f1)), 5.0, rigid_structure=True)
-    chunk = sim.advance(0.4)
+    chunk = sim.advance(0.5)
     steps = chunk.steps
     exact = _analytic_angle(f0, f1, ramp, steps.time_s)
     assert np.allclose(steps.pinion_angle_rad, exact, rtol=1e-12, atol=1e-9)
@@ -55,7 +55,7 @@ def test_a_rigid_structure_run_up_turns_the_encoders_by_the_integral_of_the_prof
     # edges: one per line crossed, at the times the profile gives
     edges = chunk.edges['pinion']
     lines = sim.scenario.encoders.pinion.pulses_per_rev
-    turned = _analytic_angle(f0, f1, ramp, np.array([0.4]))[0] + elastic_p[-1] - elastic_p[0]
+    turned = _analytic_angle(f0, f1, ramp, np.array([0.5]))[0] + elastic_p[-1] - elastic_p[0]
     assert abs(len(edges) - turned * lines / (2.0 * math.pi)) <= 2
     ticks = np.unwrap(edges.edge_ticks.astype(float), period=2.0**32)
     t_edge = (ticks - ticks[0]) / sim.scenario.timer.frequency_hz

@@ -172,7 +172,9 @@ def main() -> None:
             'cpu_real_time_factor': steps * dt / min(cpus[s]),
         }
         if not args.runup:
-            entry.update(_stages_fast(sims[s]) if s == 'fast' else _stages_reference(sims[s]))
+            stage = _stages_fast if s == 'fast' else _stages_reference
+            runs = [stage(sims[s]) for _ in range(3)]  # best of 3 (the first fills buffers)
+            entry.update({k: min(r[k] for r in runs) for k in runs[0]})
         result[s] = entry
     result['real_time_factor'] = result['fast']['real_time_factor']
     result['reference_real_time_factor'] = result['reference']['real_time_factor']

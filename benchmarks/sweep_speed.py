@@ -27,12 +27,13 @@ import numpy as np
 
 from gear_twin_validation.paper import paper_scenarios
 from gear_twin_validation.sweep import (
-    BATCH_SIZE,
     TE_FILE,
     SweepResult,
     batch_available,
     run_sweep,
 )
+
+GROUP = 8  # scenarios per batched run compared with one at a time
 
 
 def timed_sweep(scenarios: list, workers: int, batch_size: int) -> tuple[SweepResult, float,
@@ -76,7 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--revs', type=int, default=9, help='pinion revolutions per record')
     parser.add_argument('--workers', type=int, default=1, help='local pool size (1: in-process)')
-    parser.add_argument('--batch-size', type=int, default=BATCH_SIZE,
+    parser.add_argument('--batch-size', type=int, default=GROUP,
                         help='scenarios per batched run')
     args = parser.parse_args()
     scenarios = paper_scenarios(args.revs)

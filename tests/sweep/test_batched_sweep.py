@@ -18,7 +18,6 @@ from gear_twin_validation.sweep import (
     _chunk_ends,
     batch_available,
     batch_groups,
-    default_batch_size,
     grid,
     run_sweep,
     scenario_key,
@@ -81,6 +80,7 @@ def both(tmp_path_factory: pytest.TempPathFactory) -> tuple:
 
 
 def test_a_batched_sweep_gives_the_one_at_a_time_records(both):
+    assert batch_available()  # the groups advance through gear_twin_sim.dynamics.batch
     one, many, single, batch = both
     assert [r.key for r in one.records] == [r.key for r in many.records]
     for a, b in zip(one.records, many.records, strict=True):
@@ -133,12 +133,3 @@ def test_two_sweeps_simulated_in_one_call_are_then_found_in_the_cache(tmp_path):
     assert run_sweep(first, tmp_path, workers=1, show_progress=False).reused == 2
     assert run_sweep(second, tmp_path, workers=1, show_progress=False).reused == 1
 
-
-def test_the_default_batch_keeps_every_pool_worker_busy_to_the_end():
-    assert batch_available()  # gear_twin_sim.dynamics.batch
-    # 43 scenarios on 2 workers: groups of ceil(43 / 8) = 6, so 8 groups, 4 per worker
-    assert default_batch_size(43, 2) == 6
-    assert default_batch_size(3, 2) == 1  # fewer scenarios than tasks wanted: one each
-    assert default_batch_size(500, 2) == 8  # never above BATCH_SIZE
-    assert default_batch_size(43, 1) == 8  # one process: the batch's threads use the cores
-    assert default_batch_size(43, None) == 8  # Dask

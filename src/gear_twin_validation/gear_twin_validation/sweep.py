@@ -64,10 +64,9 @@ TE_FILE = 'te.npz'
 CONFIG_FILE = 'config.json'
 BAG_DIR = 'run'
 CHUNK_S = 0.1
-#: Scenarios advanced together in one batched run (where gear_twin_sim offers it).
-BATCH_SIZE = 8
-#: Groups per local pool worker at least, when the batch size is chosen (default_batch_size).
-TASKS_PER_WORKER = 4
+#: Scenarios per batched run of ``gear-diagnostics sweep`` and ``paper``. 1: one scenario per
+#: pool task; measured faster on 2 cores than groups (docs/performance.md "Batched runs").
+BATCH_SIZE = 1
 # Encoder imperfections of the sensitivity study (docs/diagnostics.md "Robustness" values).
 RIG_IMPERFECTIONS = (('eccentricity_rad', 3e-4), ('graduation_error_rms_rad', 1e-5))
 #: Encoder presets of ``gear-diagnostics sweep --imperfections``: ideal disks, the sensitivity
@@ -654,21 +653,6 @@ def batch_groups(todo: Sequence[Scenario], batch_size: int) -> list[tuple[Scenar
     return sorted(groups, key=lambda g: -max(_cost(s) for s in g) * len(g))
 
 
-def default_batch_size(scenarios: int, workers: int | None) -> int:
-    """Scenarios per batched run when none is asked for.
-
-    1 without a batched run in gear_twin_sim. On a local pool the groups are kept small
-    enough that each worker gets at least TASKS_PER_WORKER of them (a few large groups would
-    leave a worker idle at the end); in one process (``workers`` 1) or on Dask (``workers``
-    None: the cluster's size is not known here) `BATCH_SIZE`.
-    """
-    if not batch_available():
-        return 1
-    if workers is None or workers <= 1:
-        return BATCH_SIZE
-    return max(1, min(BATCH_SIZE, math.ceil(scenarios / (workers * TASKS_PER_WORKER))))
-
-
 def batch_available() -> bool:
     """True when gear_twin_sim offers the batched run (scenarios advanced together)."""
     return _batch_class() is not None
@@ -802,8 +786,8 @@ def simulate_scenarios(
         workers: local pool size (None: the machine's cores; 1: in this process).
         scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
         show_progress: tqdm progress bar on stderr.
-        batch_size: scenarios per batched run (None: `default_batch_size`; 1: one
-            `Simulation` per scenario).
+        batch_size: scenarios per batched run (None: `BATCH_SIZE`; 1: one `Simulation` per
+            scenario; more: `simulate_batch` groups).
 
     Returns:
         The ``done.json`` object of every scenario (``reused`` true for the cached ones).
@@ -820,7 +804,7 @@ def simulate_scenarios(
     cached = {r['key'] for r in results}
     new = [s for s in todo if scenario_key(s, version) not in cached]
     if batch_size is None:
-        batch_size = default_batch_size(len(new), None if scheduler is not None else workers)
+        batch_size = BATCH_SIZE
     groups = batch_groups(new, batch_size) if new else []
     batched = batch_size > 1
     bar = None
@@ -871,8 +855,8 @@ def run_sweep(
         workers: local pool size (None: the machine's cores; 1: in this process).
         scheduler: None for the local pool, a Dask scheduler address or a distributed.Client.
         show_progress: tqdm progress bar on stderr.
-        batch_size: scenarios per batched run (None: `default_batch_size`; 1: one
-            `Simulation` per scenario).
+        batch_size: scenarios per batched run (None: `BATCH_SIZE`; 1: one `Simulation` per
+            scenario; more: `simulate_batch` groups).
 
     Returns:
         The analysed records and the table path.

@@ -35,6 +35,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gear_twin_sim.dynamics import rig_model
 from gear_twin_sim.faults.pit import PitFault, preset_pit
 from gear_twin_sim.scenario import Scenario
@@ -225,6 +227,9 @@ def axes(args: argparse.Namespace, tmp: Path, solver: str | None) -> dict[str, A
         'cpu_s_per_simulated_s': [t / d for t, d in zip(totals, durations, strict=True)],
         'linearity_max_deviation': max(abs(t / d / (totals[0] / durations[0]) - 1.0)
                                        for t, d in zip(totals, durations, strict=True)),
+        # cost = fixed + per_simulated_s * duration (least squares over the durations)
+        'fit': dict(zip(('cpu_s_per_simulated_s', 'fixed_cpu_s'),
+                        (float(c) for c in np.polyfit(durations, totals, 1)), strict=True)),
     }
     rows = [time_case(lambda n=n: _scenario(pits=n), TIMED_S, reps, solver) for n in pits]
     out['faults'] = {'rows': rows, 'cost_ratio_to_first': _ratio(rows)}

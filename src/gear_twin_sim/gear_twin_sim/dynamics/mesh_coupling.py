@@ -182,7 +182,7 @@ class ContactEvents:
 def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarray,
                    sub_steps: int, time_of_angle: Callable[[np.ndarray], np.ndarray] | None = None,
                    times_s: np.ndarray | None = None, start_time_s: float = 0.0,
-                   ) -> ContactEvents:
+                   stiffness_scale: float = 1.0) -> ContactEvents:
     """Find the spur contact-line entries and exits inside the steps ending at ``angles_rad``.
 
     Pair m's line lies at s = r_b1 theta + s_I - m p_b (mesh.kernels); it is in the active
@@ -202,6 +202,9 @@ def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarr
         time_of_angle: t(theta_r) at a varying speed (None: constant speed).
         times_s: times of the step ends (with ``time_of_angle``).
         start_time_s: time of the first step's start (with ``time_of_angle``).
+        stiffness_scale: the rig's ``[mesh] stiffness_scale`` s: the cells' linear compliance
+            is divided by s, as in DynamicSystem.cells (the Lundberg coefficient is scaled in
+            the system's contact law).
 
     Returns:
         The events in time order, with the cells on both sides of each.
@@ -245,8 +248,12 @@ def contact_events(mesh: MeshModel, start_angle_rad: float, angles_rad: np.ndarr
     # just before / after the instant: far below any physical length (3e-11 m on the base
     # circle), far above the rounding of the angle
     offset = 1e-9 + 1e-14 * np.abs(angle)
-    return ContactEvents(step, sub, angle, cell_history(mesh, angle - offset),
-                         cell_history(mesh, angle + offset))
+    before = cell_history(mesh, angle - offset)
+    after = cell_history(mesh, angle + offset)
+    if stiffness_scale != 1.0:
+        before.compliance[...] /= stiffness_scale
+        after.compliance[...] /= stiffness_scale
+    return ContactEvents(step, sub, angle, before, after)
 
 
 def contact_law(mesh: MeshModel, lundberg: bool = True) -> tuple[float, float]:

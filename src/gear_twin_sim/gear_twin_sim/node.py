@@ -34,7 +34,8 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     speed_profile (str, default ''): pinion speed against time for a run-up or coast-down,
         ``T:F,T:F,...`` (s:Hz pairs, first at t = 0, times increasing, linear between them,
         held after the last; speeds in the speed_hz range), e.g. ``0:10,6:50``; '' = none
-        (constant speed_hz). Given, it replaces the scenario's speed and speed_hz.
+        (constant speed_hz). Given, it replaces the scenario's speed and speed_hz; while one
+        is set, a set of speed_hz alone is refused (set speed_profile '' with it).
     pit (str, default 'paper'): 'none', 'paper' or a pit TOML file.
     solver (str, default 'fast'): the time integration, 'fast' (modal coordinates, grouped
         contact cells) or 'reference' (the full-DOF Newmark loop); not part of the scenario,
@@ -271,6 +272,10 @@ class TwinSimNode(Node):
         model the solver refuses) refuses the whole set with the reason; the old twin runs on.
         """
         changes = {p.name: p.value for p in params if p.name in SCENARIO_PARAMETERS}
+        profile = str(self._scenario_values(changes).get('speed_profile', '')).strip()
+        if 'speed_hz' in changes and 'speed_profile' not in changes and profile:
+            return self._refuse(changes, f'speed_profile is set ({profile!r}) and gives the '
+                                "speed; set speed_profile to '' with it for a constant speed")
         if changes:
             given = set(changes) - {'scenario_file'} if 'scenario_file' in changes \
                 else self.given | set(changes)

@@ -57,7 +57,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, *, speed: bool = True,
                                 help='pinion speed against time, s:Hz pairs, e.g. 0:10,6:50 '
                                      '(linear between them, held after the last; first at '
                                      't = 0): a run-up or coast-down; replaces the '
-                                     'scenario\'s speed')
+                                     'scenario\'s speed; \'\' = none (constant speed)')
         parser.add_argument('--seed', type=int, default=None,
                             help='scenario seed (default: the scenario\'s, 0)')
     if pit:

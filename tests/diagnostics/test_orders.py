@@ -214,3 +214,29 @@ def test_cli_refuses_bad_window_arguments(tmp_path, capsys):
     assert main(['orders', str(bag), '--window-revs', '1']) == 2
     _, err = capsys.readouterr()
     assert 'overlap' in err and 'window_revs' in err
+
+
+def slow_ramp_te(f_start: float, f_end: float, duration: float) -> TeBatch:
+    """TE of a linear ramp through the SDOF mode, summed one harmonic at a time (long records)."""
+    rate = (f_end - f_start) / duration
+    revs = f_start * duration + 0.5 * rate * duration**2
+    u = np.arange(int(revs * N1)) / N1
+    t = 2.0 * u / (f_start + np.sqrt(f_start**2 + 2.0 * rate * u))
+    f1 = f_start + rate * t
+    te = np.zeros(u.size)
+    for k, a_k in zip(K, A_K, strict=True):
+        te += (a_k * sdof(f1 * k * Z1, F0, ZETA) * np.exp(2j * np.pi * k * Z1 * u)).real
+    return TeBatch(edge_index=np.arange(u.size, dtype=np.int64), time_s=t, te_rad=te)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(('duration', 'overlap'), [(60.0, 0.75), (240.0, 0.75), (5.0, 0.99)],
+                         ids=['60s', '240s', '5s-overlap0.99'])
+def test_dense_windows_keep_the_resonance(duration, overlap):
+    # Windows close in speed (a slow ramp, or a high overlap) are more data of the same track:
+    # every harmonic that sweeps F0 (k = 2..7 on 10 -> 50 Hz) must still show it.
+    result = analyse(slow_ramp_te(10.0, 50.0, duration), overlap=overlap)
+    assert len(result.resonances) == 1
+    found = result.resonances[0]
+    assert found['frequency_hz'] == pytest.approx(F0, rel=0.01)
+    assert {2, 3, 4} <= set(found['harmonics']) <= SWEPT

@@ -47,7 +47,7 @@ MIN_SNR = 20.0
 MIN_SPEED_SPAN = 0.05
 #: A peak beside a higher one needs a valley this deep (fraction of its amplitude) between.
 MIN_VALLEY = 0.1
-#: Windows whose speeds differ by less than this (relative) are one point of a track.
+#: Width of the track's speed bins, relative: windows in one bin are one point of a track.
 MERGE_TOLERANCE = 5e-4
 #: Peaks whose window smears the track over at most this fraction of the half-power bandwidth
 #: give the damping ratio (more smear widens the band: the ratio is then an upper bound).
@@ -306,13 +306,17 @@ def order_analysis(
 def _merged_track(
     frequency: np.ndarray, columns: Sequence[np.ndarray]
 ) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Track sorted by frequency, windows at the same speed (within MERGE_TOLERANCE) averaged.
+    """Track sorted by frequency, windows in one bin of a fixed relative grid averaged.
 
-    Returns the merged frequencies and each of ``columns`` merged the same way.
+    The bins are MERGE_TOLERANCE wide in relative frequency (a log grid), so the track does not
+    depend on how densely the windows sample the speed (overlap, ramp rate): a chain of windows
+    each close to the next is not one point. Returns the bin mean frequencies and each of
+    ``columns`` averaged the same way.
     """
     order = np.argsort(frequency, kind='stable')
     f = frequency[order]
-    new_group = np.concatenate(([True], f[1:] > f[:-1] * (1.0 + MERGE_TOLERANCE)))
+    cell = np.floor(np.log(np.maximum(f, np.finfo(float).tiny)) / np.log1p(MERGE_TOLERANCE))
+    new_group = np.concatenate(([True], cell[1:] != cell[:-1]))
     group = np.cumsum(new_group) - 1
     count = np.bincount(group)
     merged = [np.bincount(group, weights=c[order]) / count for c in columns]

@@ -42,7 +42,7 @@ def _stages_reference(sim: Simulation, n: int = 4096) -> dict[str, float]:
     cells_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     events = contact_events(sim.mesh, sim.omega * sim.step_count * sim.dt_s, angles,
-                            nm.SUB_STEPS)
+                            nm.SUB_STEPS, stiffness_scale=sim.system.mesh_stiffness_scale)
     events_s = time.perf_counter() - t0
     ops = sim.operators
     out = np.empty((n, nm.N_OUT))

@@ -515,11 +515,13 @@ class Simulation:
         if self.fast is not None:
             return self._run_fast(steps, time, start, angles, speeds, accel)
         if motion.constant:
-            events = contact_events(self.mesh, self.omega * start, angles, nm.SUB_STEPS)
+            events = contact_events(self.mesh, self.omega * start, angles, nm.SUB_STEPS,
+                                    stiffness_scale=self.system.mesh_stiffness_scale)
             ops, table = self.operators, self.sub_steps
         else:
             events = contact_events(self.mesh, float(motion.angle(start)), angles, nm.SUB_STEPS,
-                                    motion.time_of_angle, time, start)
+                                    motion.time_of_angle, time, start,
+                                    stiffness_scale=self.system.mesh_stiffness_scale)
             ops, table = self._operators_at(self._operator_speed(
                 float(speeds[0]) if steps else self.omega))
         h = self.system.cells(angles, self._history)

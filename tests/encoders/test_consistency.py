@@ -169,6 +169,26 @@ def test_a_speed_the_rig_cannot_run_is_refused():
     assert report.mismatches[-1].expected == MAX_PINION_SPEED_HZ == 100.0
 
 
+def test_a_stream_at_the_top_speed_passes_within_the_speed_tolerance():
+    # The rig's top speed measured a few parts in 1e5 high (one-revolution windows of the twin's
+    # 100 Hz bags read 100.003 Hz): within the 5 % of every other speed check, so not refused.
+    report = check_edges(with_speed(CONFIG, 100.0), *streams(100.003, 0.2))
+    assert report.ok, report.line()
+    index = np.arange(50_000, dtype=np.int64)
+    time_s = index / (N * 100.003)
+    te = 1e-5 * np.cos(2 * np.pi * Z1 * index / N)
+    assert check_te_stream(with_speed(CONFIG, 100.0), index, time_s, te).ok
+
+
+def test_a_stream_well_above_the_top_speed_is_still_refused():
+    # 2273 lines configured for a 2500-line pinion at 100 Hz: read as 110 Hz, 10 % above the rig.
+    report = check_edges(with_lines(with_speed(CONFIG, 100.0), 'pinion', 2273),
+                         *streams(100.0, 0.2))
+    limit = [m for m in report.mismatches if m.check == 'rig_speed']
+    assert limit and limit[0].measured == pytest.approx(100.0 * 2500 / 2273, rel=1e-4)
+    assert '109.98' in limit[0].message  # enough digits to tell it from the limit
+
+
 def test_te_limit_is_a_tenth_of_the_base_pitch():
     rb1 = 0.036 * math.cos(math.radians(20.0))  # FZG C: r = 72 mm / 2, alpha 20 deg
     assert te_limit_m(CONFIG) == pytest.approx(0.1 * 2 * math.pi * rb1 / 16)

@@ -17,7 +17,8 @@ reconstructed or diagnosed:
   not happen at 2**bits (a narrower counter than configured: every place where the count
   decreases is a normal interval modulo 2**k, k the bits of the largest count, and a step
   backwards on the configured width; a count going backwards once is no such wrap);
-- absurd results: a shaft speed the rig cannot run (above ``MAX_PINION_SPEED_HZ``) and a TE
+- absurd results: a shaft speed the rig cannot run (above ``MAX_PINION_SPEED_HZ`` by more than
+  ``SPEED_TOLERANCE``) and a TE
   whose peak-to-peak exceeds ``TE_PP_LIMIT_BASE_PITCHES`` base pitches (see ``check_te``);
 - the mesh order: the strongest line of the TE spectrum in pinion orders (one sample per pinion
   edge, N1 per configured revolution; orders below 3 left out) must sit at a multiple of the
@@ -81,7 +82,7 @@ class Mismatch:
         measured: what the data says (unit in ``unit``).
         expected: what the configuration says or implies, or the limit.
         unit: unit of both numbers ('Hz', '1', 'bit', 's', 'm').
-        tolerance: relative tolerance used (0 for limits).
+        tolerance: relative tolerance used (0 for the TE limit).
         message: one line naming both numbers, for a CLI error or a status.
     """
 
@@ -507,7 +508,7 @@ def check_edges(
                 f'or tooth counts? tolerance {100 * ratio_tolerance:g} %)'))
     if p is not None:
         top = max(measured['pinion_speed_hz'], fastest)
-        mismatches += check_speed_limit(top).mismatches
+        mismatches += check_speed_limit(top, speed_tolerance).mismatches
     return Consistency(tuple(mismatches), measured)
 
 
@@ -605,14 +606,21 @@ def _common_span(a: np.ndarray, b: np.ndarray, counter_bits: int
     return a[keep_a], b[keep_b], skips
 
 
-def check_speed_limit(pinion_speed_hz: float) -> Consistency:
-    """Refuse a pinion speed the rig cannot run (above MAX_PINION_SPEED_HZ, or not finite)."""
-    if math.isfinite(pinion_speed_hz) and pinion_speed_hz <= MAX_PINION_SPEED_HZ:
+def check_speed_limit(pinion_speed_hz: float, tolerance: float = SPEED_TOLERANCE) -> Consistency:
+    """Refuse a pinion speed the rig cannot run (above MAX_PINION_SPEED_HZ, or not finite).
+
+    The limit gets the relative ``tolerance`` of every other speed check: a record at the top
+    speed reads a little above it (one-revolution windows of the twin's 100 Hz bags give
+    100.003 Hz, a drive's set point is not its speed), which is no speed the rig cannot run.
+    """
+    limit = MAX_PINION_SPEED_HZ * (1.0 + tolerance)
+    if math.isfinite(pinion_speed_hz) and pinion_speed_hz <= limit:
         return Consistency()
     return Consistency((Mismatch(
-        'rig_speed', float(pinion_speed_hz), MAX_PINION_SPEED_HZ, 'Hz', 0.0,
-        f'the pinion would turn at {pinion_speed_hz:.4g} Hz, faster than the rig can run '
-        f'({MAX_PINION_SPEED_HZ:g} Hz): the data or the rig config is wrong'),))
+        'rig_speed', float(pinion_speed_hz), MAX_PINION_SPEED_HZ, 'Hz', tolerance,
+        f'the pinion would turn at {pinion_speed_hz:.6g} Hz, faster than the rig can run '
+        f'({MAX_PINION_SPEED_HZ:g} Hz, tolerance {100 * tolerance:g} %): the data or the rig '
+        'config is wrong'),))
 
 
 def te_limit_m(config: RigConfig) -> float:
@@ -778,7 +786,8 @@ def check_te_stream(config: RigConfig, edge_index: np.ndarray, time_s: np.ndarra
             found = _profile_mismatch('pinion', windows, schedule, 1.0, speed_tolerance,
                                       'the TE samples (one per pinion edge)')
             if found is not None:
-                mismatches += [found, *check_speed_limit(fastest).mismatches, *mesh]
+                limit = check_speed_limit(fastest, speed_tolerance).mismatches
+                mismatches += [found, *limit, *mesh]
                 return Consistency(tuple(mismatches), measured)
     if schedule.is_constant and nominal > 0 and _relative(speed, nominal) > speed_tolerance:
         mismatches.append(Mismatch(
@@ -787,7 +796,7 @@ def check_te_stream(config: RigConfig, edge_index: np.ndarray, time_s: np.ndarra
             f'with the config\'s {lines} lines, but the rig config says {nominal:.4g} Hz (that is '
             f'{speed * lines / nominal:.0f} edges per revolution, not {lines}; tolerance '
             f'{100 * speed_tolerance:g} %)'))
-    mismatches += check_speed_limit(fastest).mismatches
+    mismatches += check_speed_limit(fastest, speed_tolerance).mismatches
     return Consistency(tuple(mismatches + mesh), measured)
 
 

@@ -217,17 +217,31 @@ def test_a_ramp_too_steep_for_the_mesh_is_refused_with_the_shortest_ramp(tmp_pat
 
 
 
-def test_twin_sim_node_stopped_mid_run_by_the_encoder_model_exits_2_without_a_traceback(
+def test_twin_sim_node_refuses_a_coast_down_below_what_its_encoders_follow_at_that_load(
         ros_env):
     import subprocess
 
     from gear_twin_bringup.graph import SIM, node_command
 
-    # a coast-down to 0.5 Hz at stage 7: the shafts' vibration turns a shaft backwards near
-    # the end, which the single-channel encoder model refuses
+    # a coast-down to 0.5 Hz at stage 7: the shafts' vibration would turn a shaft backwards
+    # near the end (below ~1.2 Hz), which the single-channel encoder model refuses
     parameters = {'speed_profile': '0:30,1:0.5', 'pit': 'none', 'real_time': 'false',
                   'duration_s': '2.0', 'exit_when_done': 'true'}
     done = subprocess.run(node_command(SIM, None, parameters=parameters), env=ros_env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 2, done.stderr[-2000:]
-    assert 'Traceback' not in done.stderr and 'solver stopped: ' in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr[-2000:]
+    assert 'the lowest pinion speed 0.5 Hz is below what the twin can run at 183.35 N m' \
+        in lines[0]
+
+
+def test_the_lowest_speed_the_node_takes_scales_with_the_load():
+    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+
+    values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'pit': 'none'}
+    with pytest.raises(ScenarioError, match='speed_hz 1 Hz is below'):
+        simulation_config({**values, 'speed_hz': 1.0})  # stage 7
+    assert simulation_config({**values, 'speed_hz': 1.0, 'load_stage': 4}).scenario
+    with pytest.raises(ScenarioError, match=r'at 372\.7 N m'):
+        simulation_config({**values, 'speed_hz': 2.0, 'load_stage': 10})

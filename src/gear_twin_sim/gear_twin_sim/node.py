@@ -98,6 +98,7 @@ from gear_twin_sim.simulation import (
     scenario_name,
 )
 from gear_twin_sim.simulation import simulation_config as config_of_scenario
+from gear_twin_sim.validation import check_lowest_speed
 
 STATUS_NAME = 'gear_twin/twin_sim'
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
@@ -176,7 +177,12 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
     solver = str(values.get('solver', SOLVER_DEFAULTS['solver']))
     if solver not in SOLVERS:
         raise ModelError(f'solver must be one of {", ".join(SOLVERS)}, got {solver!r}')
-    return config_of_scenario(with_overrides(base, **changes), solver=solver)
+    scenario = with_overrides(base, **changes)
+    op = scenario.operating_point
+    lowest = min((f for _, f in op.speed_profile), default=op.pinion_speed_hz)
+    check_lowest_speed(lowest, op.torque_nm(), 'the lowest pinion speed' if op.speed_profile
+                       else 'speed_hz')
+    return config_of_scenario(scenario, solver=solver)
 
 
 class TwinSimNode(Node):

@@ -231,3 +231,28 @@ def check_profile_acceleration(profile: Iterable[tuple[float, float]], inertia_k
                 f'the pinion torque {torque_nm:g} N m (the mesh could unload); ramp over at '
                 f'least {shortest:.3g} s')
 
+
+#: Lowest pinion speed per N m of pinion torque at which the twin's encoders can follow the
+#: shafts (Hz per N m): below it the vibration of the mesh modes after a change in the number
+#: of teeth in contact turns a shaft briefly backwards, which the single-channel encoder model
+#: refuses. Measured on the default rig (gear-twin-sim simulate --speed-hz F --duration 0.6):
+#: stage 7 (183.35 N m) fails at 1.1 Hz and runs at 1.2 Hz, stage 10 (372.7 N m) fails at
+#: 2.0 Hz and runs at 2.5 Hz, i.e. about 1.2 Hz x T / 183.35 N m; 1.3 Hz leaves a margin.
+LOWEST_SPEED_HZ_PER_NM = 1.3 / 183.35
+
+
+def check_lowest_speed(lowest_hz: float, torque_nm: float, name: str = 'pinion speed') -> None:
+    """Refuse a run whose lowest pinion speed is below what the encoders can follow at its load.
+
+    Raises:
+        ValueError (ScenarioError): naming the speed, the load and the lowest workable speed.
+    """
+    from gear_twin_sim.scenario import ScenarioError
+
+    floor = LOWEST_SPEED_HZ_PER_NM * torque_nm
+    if lowest_hz < floor:
+        raise ScenarioError(
+            f'{name} {lowest_hz:g} Hz is below what the twin can run at {torque_nm:g} N m '
+            f'(about {floor:.2g} Hz): slower, the vibration of the mesh modes turns a shaft '
+            'briefly backwards, which the encoder model cannot represent (docs/topics.md)')
+

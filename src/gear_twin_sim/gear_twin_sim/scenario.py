@@ -671,9 +671,13 @@ def resolve(scenario: Scenario) -> Resolved:
         from gear_twin_sim.validation import check_profile_acceleration, rigid_inertia_kg_m2
 
         ratio = gear.pair.gear_teeth / gear.pair.pinion_teeth
-        check_profile_acceleration(op.speed_profile, rigid_inertia_kg_m2(rig, ratio),
-                                   op.torque_nm(), scenario.source.origin if scenario.source
-                                   else '')
+        try:
+            check_profile_acceleration(op.speed_profile, rigid_inertia_kg_m2(rig, ratio),
+                                       op.torque_nm(), '')
+        except ScenarioError as exc:  # with the file and the line of the key
+            reason = str(exc).removeprefix('[operating_point] speed_profile: ')
+            raise _placed(_error('operating_point', 'speed_profile', reason),
+                          scenario.source) from None
     encoders = Encoders(
         replace(scenario.encoders.pinion, node=rig.pinion_encoder_node),
         replace(scenario.encoders.gear, node=rig.gear_encoder_node))

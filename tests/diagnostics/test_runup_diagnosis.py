@@ -99,6 +99,27 @@ def test_every_live_window_reads_as_the_steady_run(bags, pit):
     assert results[-1].analysis.speed_varies and high > low
 
 
+def test_each_runup_window_is_judged_by_the_same_revolutions_of_the_healthy_runup(bags, capsys):
+    # Same profile from the same start: window i of both records covers the same revolutions at
+    # the same speeds (10 -> ~24, ~24 -> ~37, ~37 -> 50 Hz), so the baseline fits every window,
+    # not only the one at the whole baseline's mean speed (30 Hz).
+    result = analyze(capsys, str(bags['paper']), '--baseline', str(bags['none']),
+                     '--window-revs', '9')
+    assert [w['baseline_used'] for w in result['windows']] == [True] * 3
+    assert [diagnosis(w) for w in result['windows']] == [EXPECTED['paper']] * 3
+    assert result['notes'] == []
+
+
+def test_the_note_on_an_unused_baseline_counts_the_windows(bags, capsys):
+    # A pitted run-up is no baseline (its own verdict is fault) in any of the three windows.
+    capsys.readouterr()
+    status = diagnostics_cli.main(['analyze', str(bags['paper']), '--baseline',
+                                   str(bags['paper']), '--window-revs', '9'])
+    err = capsys.readouterr().err
+    assert status == 0
+    assert 'not used in 3 of 3 windows' in err and 'verdict is fault' in err
+
+
 def test_a_healthy_runup_is_the_baseline_of_the_same_runup_only(bags, capsys):
     result = analyze(capsys, str(bags['paper']), '--baseline', str(bags['none']))
     assert result['baseline_used'] is True

@@ -212,8 +212,8 @@ def _minus_baseline(signals: SynchronousSignals, baseline: Analysis) -> Synchron
 
 
 #: A baseline is used only at the record's operating point: the same speed schedule (constant,
-#: or the same speed_profile: a run-up's window is compared with the same stretch of a healthy
-#: run-up), measured mean pinion speed within 1 %
+#: or the same speed_profile: ``analyze --window-revs`` gives a run-up's window the same
+#: revolutions of a healthy run-up, cli.baseline_run_windows), measured mean pinion speed within 1 %
 #: (mesh orders and the resonance's place among them move with speed), the same FZG load stage
 #: or a pinion torque within 5 % (the harmonic amplitudes and mean ESD scale with the load,
 #: Fig. 14), the same tooth counts, line counts and base radius.

@@ -19,7 +19,9 @@ edge-rate ratio, counter, TE peak-to-peak): a mismatch is such an error, naming 
 unless ``--force``, which analyses anyway and records it in the JSON (``consistency``). What the
 bag reader noticed (truncation, a damaged index, skipped, mistyped or foreign messages, several
 configs) is printed as ``gear-diagnostics <cmd>: note: ...`` and listed in the JSON's ``notes``.
-A ``--baseline`` of another operating point is not used (``baseline_used``, ``baseline_reason``).
+A ``--baseline`` of another operating point is not used (``baseline_used``, ``baseline_reason``);
+with ``--window-revs``, a baseline of the record's speed_profile is cut into the same windows and
+each window is judged by the baseline's window over the same pinion edges.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -72,43 +74,80 @@ def _say(command: str, notes: list[str], prefix: str = '') -> list[str]:
     return said
 
 
+def _window_and_hop(config: RigConfig, window_revs: int, hop_revs: int | None
+                    ) -> tuple[int, int | None]:
+    """Samples per window and between window starts (None: the window) of ``--window-revs``.
+
+    Raises:
+        CliError: the hop is not whole hunting periods.
+    """
+    facts = GearFacts.from_config(config)
+    samples = window_samples_of_revs(facts, window_revs)
+    if hop_revs is None:
+        return samples, None
+    periods, rest = divmod(int(hop_revs), facts.hunting_revs)
+    if rest or periods < 1:
+        raise CliError(
+            f'--hop-revs {hop_revs} is not a whole number of hunting periods '
+            f'({facts.hunting_revs} pinion revolutions each)'
+        )
+    return samples, periods * facts.hunting_samples
+
+
 def analyse_windows(
     te: TeBatch,
     config: RigConfig,
     window_revs: int,
     baseline: Analysis | None,
     hop_revs: int | None = None,
+    baseline_windows: Mapping[int, Analysis] | None = None,
 ) -> list[Analysis]:
     """Analyse the windows of ``window_revs`` pinion revolutions with the run's history.
 
     The windows, history and numbers are those of the live diagnostics node: both go through
-    ``windowed.WindowedAnalyzer``.
+    ``windowed.WindowedAnalyzer``. A window whose first pinion edge is a key of
+    ``baseline_windows`` is judged by that baseline window (the same revolutions of a baseline
+    that ran the same speed profile), any other by ``baseline``.
 
     Raises:
         CliError: the record holds no complete window, or the hop is not whole hunting periods.
         DiagnosticsError: window not whole hunting periods, a window that cannot be analysed.
     """
-    facts = GearFacts.from_config(config)
-    samples = window_samples_of_revs(facts, window_revs)
-    hop = None
-    if hop_revs is not None:
-        periods, rest = divmod(int(hop_revs), facts.hunting_revs)
-        if rest or periods < 1:
-            raise CliError(
-                f'--hop-revs {hop_revs} is not a whole number of hunting periods '
-                f'({facts.hunting_revs} pinion revolutions each)'
-            )
-        hop = periods * facts.hunting_samples
+    samples, hop = _window_and_hop(config, window_revs, hop_revs)
     gap_free_runs(te.edge_index)  # an edge_index that goes back is refused, not restarted on
     analyzer = WindowedAnalyzer(config, samples, hop)  # the live node's windows and history
-    analyzer.baseline = baseline
-    results = analyzer.push(te)
+    results = []
+    for window in analyzer.cut(te):
+        first = int(window.edge_index[0])
+        analyzer.baseline = (baseline_windows or {}).get(first, baseline)
+        results.append(analyzer.analyse(window))
     if not results:
         raise CliError(f'the record holds no gap-free window of {window_revs} pinion revolutions')
     for result in results:
         if result.analysis is None:
             raise DiagnosticsError(f'{result.name}: {result.problem}')
     return [result.analysis for result in results if result.analysis is not None]
+
+
+def baseline_run_windows(base_te: TeBatch, base_config: RigConfig, config: RigConfig,
+                         window_revs: int, hop_revs: int | None = None) -> dict[int, Analysis]:
+    """The baseline's own windows by first pinion edge, when it ran the record's speed profile.
+
+    A run-up's window is at another speed than the whole of a healthy run-up (its mean speed),
+    so it is judged by the same revolutions of the baseline run-up: with the same profile from
+    the same start they ran at the same speeds. Empty when either record is at a constant speed
+    or the profiles differ (the whole baseline is then compared, and refused if it does not fit).
+    """
+    profile = tuple(map(tuple, config.operating_point.speed_profile))
+    if not profile or tuple(map(tuple, base_config.operating_point.speed_profile)) != profile:
+        return {}
+    try:
+        samples, hop = _window_and_hop(base_config, window_revs, hop_revs)
+        gap_free_runs(base_te.edge_index)
+        results = WindowedAnalyzer(base_config, samples, hop).push(base_te)
+    except (CliError, DiagnosticsError):
+        return {}  # no usable window: the whole baseline is compared instead
+    return {r.first_edge: r.analysis for r in results if r.analysis is not None}
 
 
 def _finite(value: Any) -> Any:
@@ -153,6 +192,7 @@ def cmd_analyze(args: argparse.Namespace) -> dict[str, Any]:
         raise CliError('--hop-revs needs --window-revs')
     baseline = None
     notes: list[str] = []
+    base = None
     if args.baseline:
         base = load_record(args.baseline, args.force)
         notes += _say(args.command, base.notes, f'baseline {args.baseline}: ')
@@ -162,9 +202,13 @@ def cmd_analyze(args: argparse.Namespace) -> dict[str, Any]:
     te, config = record.te, record.config
     if args.window_revs is None:
         analysis = analyze_te(te, config, baseline=baseline)
+        analyses = [analysis]
         result = analysis.to_dict()
     else:
-        analyses = analyse_windows(te, config, args.window_revs, baseline, args.hop_revs)
+        per_window = ({} if base is None else baseline_run_windows(
+            base.te, base.config, config, args.window_revs, args.hop_revs))
+        analyses = analyse_windows(te, config, args.window_revs, baseline, args.hop_revs,
+                                   per_window)
         analysis = analyses[-1]
         result = analysis.to_dict()
         result['windows'] = [a.to_dict() for a in analyses]
@@ -172,9 +216,14 @@ def cmd_analyze(args: argparse.Namespace) -> dict[str, Any]:
         from gear_diagnostics.plots import plot_analysis
 
         plot_analysis(analysis, args.plot, baseline)
-    if args.baseline and not analysis.baseline_used:
-        notes += _say(args.command,
-                      [f'baseline {args.baseline} not used: {analysis.baseline_reason}'])
+    unused = [(i, a) for i, a in enumerate(analyses, 1) if not a.baseline_used]
+    if args.baseline and unused:
+        i, first = unused[0]
+        where = ('' if args.window_revs is None else
+                 f' in {len(unused)} of {len(analyses)} windows (first: window {i}, ')
+        reason = first.baseline_reason + ('' if args.window_revs is None else ')')
+        notes += _say(args.command, [f'baseline {args.baseline} not used{where}'
+                                     f'{": " if not where else ""}{reason}'])
     result['notes'] = notes
     result['consistency'] = record.consistency.to_dict()
     return result

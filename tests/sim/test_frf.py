@@ -109,7 +109,56 @@ def test_frf_command_gives_peaks_and_the_static_limit(capsys) -> None:
     assert out['amplification'][0] == pytest.approx(1.0, abs=1e-3)  # 1 Hz: quasi-static
     assert out['peaks'] and all(800 < p['frequency_hz'] < 10000 for p in out['peaks'])
     for p in out['peaks']:
-        assert 0.0 <= p['mesh_strain_energy_share'] <= 1.0
+        share = p['mesh_strain_energy_share']
+        assert share is None or 0.0 <= share <= 1.0
+
+
+def test_frf_peaks_do_not_depend_on_the_grid_and_name_only_nearby_modes(
+        rig_system: DynamicSystem, capsys) -> None:
+    import json
+
+    from gear_twin_sim.cli import main
+
+    # The reference: the same curve on a dense grid (0.01 % steps) through the peak finder.
+    f = np.geomspace(500.0, 8000.0, 30000)
+    reference = frf_peaks(f, np.abs(te_frf(rig_system, None, f, 30.0)))
+    major = [p for p in reference if p['amplification'] > 2.0]  # 906, 4138, 5468 Hz
+    assert len(major) == 3
+    assert main(['frf', '--json', '--fmax', '1e6', '--points', '50']) == 0  # 35 % steps
+    out = json.loads(capsys.readouterr().out)
+    found = np.array([p['frequency_hz'] for p in out['peaks']])
+    for peak in major:
+        i = int(np.argmin(np.abs(found / peak['frequency_hz'] - 1.0)))
+        assert found[i] == pytest.approx(peak['frequency_hz'], rel=2e-3)
+        assert out['peaks'][i]['damping_ratio'] == pytest.approx(peak['damping_ratio'], rel=0.02)
+    assert any('coarser' in note for note in out['notes'])
+    # On the default grid: a peak names a mode only when the mode is within 5 % of it; the
+    # shoulder near 3.1 kHz has no mesh-coupled mode that close and names none.
+    assert main(['frf', '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['notes'] == []
+    named = [p for p in out['peaks'] if p['mode_frequency_hz'] is not None]
+    assert all(abs(p['mode_frequency_hz'] / p['frequency_hz'] - 1.0) <= 0.05 for p in named)
+    shoulder = [p for p in out['peaks'] if 3000.0 < p['frequency_hz'] < 3300.0]
+    assert len(shoulder) == 1 and shoulder[0]['mode_frequency_hz'] is None
+
+
+def test_modes_json_has_one_shape_and_the_table_separates_whirl_and_share(capsys) -> None:
+    import json
+    import re
+
+    from gear_twin_sim.cli import main
+
+    assert main(['modes', '--speed-hz', '50', '--json']) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert main(['modes', '--speed-hz', '0', '50', '--json']) == 0
+    two = json.loads(capsys.readouterr().out)
+    assert [row['pinion_speed_hz'] for row in one['campbell']] == [50.0]
+    assert [row['pinion_speed_hz'] for row in two['campbell']] == [0.0, 50.0]
+    assert one['campbell'][0]['modes'] == one['modes'] == two['campbell'][1]['modes']
+    assert main(['modes', '--speed-hz', '0', '50']) == 0
+    table = capsys.readouterr().out
+    assert re.search(r' [FB] \d\.\d\d', table) and not re.search(r'[FB]\d', table)
 
 
 @pytest.mark.parametrize('argv', [['--points', '2'], ['--fmin', '500', '--fmax', '100'],

@@ -173,22 +173,21 @@ def _print_campbell(args: argparse.Namespace, system, load_stage: int, torque: f
     head = {'load_stage': load_stage, 'pinion_torque_nm': torque,
             'modal_damping': system.rig.modal_damping}
     if args.json:
-        if len(runs) == 1:
-            print(json_output.dumps({**head, 'pinion_speed_hz': speeds[0],
-                                     'modes': runs[0].to_list()}))
-        else:
-            print(json_output.dumps({**head, 'campbell': [
-                {'pinion_speed_hz': f, 'modes': r.to_list()} for f, r in zip(speeds, runs,
-                                                                            strict=True)]}))
+        # One shape for any number of speeds: 'campbell' always; with one speed its entry is
+        # also at the top level ('pinion_speed_hz', 'modes'), as the undamped output has it.
+        campbell = [{'pinion_speed_hz': f, 'modes': r.to_list()}
+                    for f, r in zip(speeds, runs, strict=True)]
+        single = campbell[0] if len(campbell) == 1 else {}
+        print(json_output.dumps({**head, **single, 'campbell': campbell}))
         return 0
     print(f'load stage {load_stage}, pinion torque {torque} N m, damped gyroscopic modes '
           f'(frequency |lambda|/2 pi, Hz; F forward, B backward whirl; mesh share)')
-    print('   mode ' + ''.join(f'{f:>10.1f} Hz  ' for f in speeds))
+    print('   mode ' + ''.join(f'{f:>10.1f} Hz   ' for f in speeds))
     for i in range(min(run.frequency_hz.size for run in runs)):  # overdamped modes drop out
         cells = []
         for run in runs:
             tag = {'forward': 'F', 'backward': 'B', None: ' '}[run.whirl()[i]]
-            cells.append(f'{run.frequency_hz[i]:10.1f} {tag}{run.mesh_share[i]:4.2f}')
+            cells.append(f'{run.frequency_hz[i]:10.1f} {tag} {run.mesh_share[i]:4.2f}')
         print(f'{i + 1:7d} ' + ''.join(cells))
     return 0
 
@@ -226,9 +225,13 @@ def run_frf(args: argparse.Namespace) -> int:
           f'speed {speed:g} Hz: peaks of the encoder TE amplification')
     for p in result['peaks']:
         zeta = '   -  ' if p['damping_ratio'] is None else f"{p['damping_ratio']:6.3f}"
-        print(f"{p['frequency_hz']:10.1f} Hz  x{p['amplification']:6.2f}  zeta {zeta}  "
-              f"mode {p['mode_frequency_hz']:.1f} Hz, mesh share "
-              f"{p['mesh_strain_energy_share']:.3f}")
+        mode = ('no mode within 5 % (a shoulder between modes)'
+                if p['mode_frequency_hz'] is None else
+                f"mode {p['mode_frequency_hz']:.1f} Hz, mesh share "
+                f"{p['mesh_strain_energy_share']:.3f}")
+        print(f"{p['frequency_hz']:10.1f} Hz  x{p['amplification']:6.2f}  zeta {zeta}  {mode}")
+    for note in result['notes']:
+        print(f'note: {note}', file=sys.stderr)
     return 0
 
 

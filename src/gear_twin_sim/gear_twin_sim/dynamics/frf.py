@@ -243,14 +243,48 @@ def frf_peaks(frequencies_hz: np.ndarray, amplitude: np.ndarray,
 
 
 
+#: A peak names the mode dominating the response there only when that mode lies this close
+#: (relative); farther, the peak is a shoulder between modes, no mode's own peak (null).
+MODE_MATCH_TOLERANCE = 0.05
+#: Relative step of the local grid each peak is refined on (the user's grid may be coarse);
+#: much finer would resolve nothing more and let rounding make false maxima on a flat top.
+REFINE_STEP = 2e-4
+_REFINE_MAX_POINTS = 2001
+
+
+def _refined_grid(f: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
+    """The grid ``f`` with a REFINE_STEP log grid added within two steps of each peak.
+
+    The curve is exact at any frequency (pole expansion), so peaks found on a coarse grid are
+    located and their half-power bands measured on the fine local grid, whatever the user's grid.
+    Points closer than REFINE_STEP / 10 to the previous one are dropped.
+    """
+    inner = np.flatnonzero((amplitude[1:-1] > amplitude[:-2])
+                           & (amplitude[1:-1] >= amplitude[2:])) + 1
+    parts = [f]
+    for i in inner:
+        lo, hi = f[max(i - 2, 0)], f[min(i + 2, f.size - 1)]
+        if lo <= 0:
+            continue
+        count = int(np.clip(np.ceil(np.log(hi / lo) / REFINE_STEP), 2, _REFINE_MAX_POINTS))
+        parts.append(np.geomspace(lo, hi, count + 1))
+    grid = np.unique(np.concatenate(parts))
+    keep = np.concatenate(([True], np.diff(grid) > 0.1 * REFINE_STEP * grid[1:]))
+    return grid[keep]
+
+
 def frf_report(system: DynamicSystem, pinion_speed_hz: float, frequencies_hz: np.ndarray,
                damping: np.ndarray | float | None = None,
                mesh_moments: np.ndarray | None = None) -> dict[str, object]:
     """Return the encoder-TE amplification curve and its peaks, JSON-ready (`frf` command).
 
-    Each peak also names the mode that dominates the response there (largest
+    The peaks are found on ``frequencies_hz`` and refined on a fine local grid around each
+    (``_refined_grid``): their frequency, amplification and damping do not depend on the
+    grid's density. Each peak also names the mode that dominates the response there (largest
     |r_j / (i w - lambda_j)| of the pole expansion): its frequency, eigenvalue damping ratio,
-    mesh strain-energy share and whirl.
+    mesh strain-energy share and whirl, all None when that mode is more than
+    MODE_MATCH_TOLERANCE from the peak (a shoulder between modes). ``notes`` says when the
+    grid is too coarse to show a peak's shape in the curve itself.
 
     Args:
         system: the assembled system.
@@ -269,16 +303,25 @@ def frf_report(system: DynamicSystem, pinion_speed_hz: float, frequencies_hz: np
     mode_lam = 2.0 * np.pi * (-modes.damping_ratio * modes.frequency_hz
                               + 1j * modes.damped_frequency_hz)
     whirl = modes.whirl()
-    peaks = frf_peaks(f, np.abs(h[:, ENCODER]))
+    fine = _refined_grid(f, np.abs(h[:, ENCODER]))
+    peaks = frf_peaks(fine, np.abs(model.response(fine, pinion_speed_hz)[:, ENCODER]))
+    notes = []
+    coarse = [p['frequency_hz'] for p in peaks if p['damping_ratio'] is not None
+              and _local_step(f, p['frequency_hz']) > p['damping_ratio'] * p['frequency_hz']]
+    if coarse:
+        notes.append('the grid is coarser than half the half-power band at the peaks near '
+                     + ', '.join(f'{x:.1f}' for x in coarse) + ' Hz: the curve does not show '
+                     'their shape (the peaks are refined on a local grid; more --points)')
     for peak in peaks:
         s = 2j * np.pi * peak['frequency_hz']
         j = int(np.argmax(np.abs(residues[ENCODER] / (s - lam))))
         pole = lam[j] if lam[j].imag >= 0 else np.conj(lam[j])
         i = int(np.argmin(np.abs(mode_lam - pole)))
-        peak.update({'mode_frequency_hz': float(modes.frequency_hz[i]),
-                     'mode_damping_ratio': float(modes.damping_ratio[i]),
-                     'mesh_strain_energy_share': float(modes.mesh_share[i]),
-                     'whirl': whirl[i]})
+        near = abs(modes.frequency_hz[i] / peak['frequency_hz'] - 1.0) <= MODE_MATCH_TOLERANCE
+        peak.update({'mode_frequency_hz': float(modes.frequency_hz[i]) if near else None,
+                     'mode_damping_ratio': float(modes.damping_ratio[i]) if near else None,
+                     'mesh_strain_energy_share': float(modes.mesh_share[i]) if near else None,
+                     'whirl': whirl[i] if near else None})
     return {
         'pinion_speed_hz': float(pinion_speed_hz),
         'modal_damping': system.rig.modal_damping,
@@ -288,4 +331,11 @@ def frf_report(system: DynamicSystem, pinion_speed_hz: float, frequencies_hz: np
         'phase_rad': np.angle(h[:, ENCODER]).tolist(),
         'gear_body_amplification': np.abs(h[:, GEAR_BODY]).tolist(),
         'peaks': peaks,
+        'notes': notes,
     }
+
+
+def _local_step(f: np.ndarray, frequency_hz: float) -> float:
+    """Spacing of the grid ``f`` at ``frequency_hz`` (the interval holding it)."""
+    j = int(np.clip(np.searchsorted(f, frequency_hz), 1, f.size - 1))
+    return float(f[j] - f[j - 1])

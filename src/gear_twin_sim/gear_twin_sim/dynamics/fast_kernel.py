@@ -19,11 +19,16 @@ coordinates:
   Delta_bar (one Lundberg solve per group, not per cell). A group whose spread exceeds
   SPREAD_LIMIT of Delta_bar (partly loaded lines, line ends, tilted pitted lines) is
   evaluated cell by cell with the mesh core's law (lundberg.cell_load).
-- Gyroscopic coupling, when given: the force -Omega1(t) G_q q' (G_q = Phi^T G1 Phi, dense
-  on the modes it couples) at the step end uses the velocity extrapolated from the step start
+- Gyroscopic coupling, when given: the force -Omega1(t) G_q q' (G_q = Phi^T G1 Phi) at the
+  step end uses the velocity extrapolated from the step start
   (q' + h q''), with the exact speed of each step: this keeps the modal update diagonal, at
   an error of O(h^2) in that force (the reference takes it implicitly with the operators of
-  a 1 Hz speed bin; the run-up of the accuracy test compares both).
+  a 1 Hz speed bin; the run-up of the accuracy test compares both). G_q is skew and couples
+  the tilt modes of one bending plane only to those of the other: with the coupled modes
+  split into those two sets X and Y, G_q = [[0, A], [-A^T, 0]] and the force is A v_Y on X
+  and -A^T v_X on Y, one pass over the dense |X| x |Y| block A (a quarter of the dense
+  product on X and Y together, half its multiplications; a G_q without that split is taken
+  as one dense block).
 """
 
 from __future__ import annotations
@@ -59,13 +64,16 @@ SPREAD_LIMIT = 0.05
 SIXTH = 1.0 / 6.0
 #: Scratch floats of the step (after the m of y).
 WORK_SIZE = 48
+#: Scratch floats of the step per mode (y, the gyroscopic force, the velocities on X and Y
+#: and the force on Y).
+Y_SIZE = 5
 
 
 def scratch_arrays(modes: int, max_groups: int) -> tuple[np.ndarray, np.ndarray]:
     """Return the float and int scratch arrays `run_fast_steps` works in."""
     ints = np.zeros(2 * max(max_groups, 1) + 1, np.int64)
     ints[-1] = -1  # no step before: the first contact solve takes at least two iterations
-    return np.zeros(3 * modes + WORK_SIZE + 27), ints
+    return np.zeros(Y_SIZE * modes + WORK_SIZE + 27), ints
 
 
 class StepOperators(NamedTuple):
@@ -89,8 +97,10 @@ class ModalModel(NamedTuple):
 
     b: np.ndarray          # (3, m) U^T Phi
     mean_moments: np.ndarray  # (3, 3) G_m
-    gyro_modes: np.ndarray    # the modes G_q = Phi^T G1 Phi couples (k,)
-    gyro_block: np.ndarray    # G_q on them (k x k, skew; dense: the loop vectorises)
+    gyro_rows: np.ndarray     # modes X (kx,): the rows of the block of G_q = Phi^T G1 Phi
+    gyro_cols: np.ndarray     # modes Y (ky,): its columns
+    gyro_block: np.ndarray    # G_q[X, Y] (kx x ky, dense: the loops vectorise)
+    gyro_skew_pair: bool      # G_q[Y, X] = -block^T and G_q[X, X] = G_q[Y, Y] = 0
     has_gyroscopic: bool
     outputs: np.ndarray    # (3, m) rows of Phi: TE (theta2 + ratio theta5), pinion, gear enc.
 
@@ -366,17 +376,33 @@ def _modal_step(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarray,
     # (force stays 0 without the term: the scratch is zeroed once)
     force_g = y[m:2 * m]
     if model.has_gyroscopic:
-        modes = model.gyro_modes
+        rows = model.gyro_rows
+        cols = model.gyro_cols
         block = model.gyro_block
-        kk = modes.shape[0]
-        vp = y[2 * m:2 * m + kk]
-        for a in range(kk):
-            vp[a] = qd[modes[a]] + h * qdd[modes[a]]
-        for a in range(kk):
+        pair = model.gyro_skew_pair
+        kx = rows.shape[0]
+        ky = cols.shape[0]
+        vx = y[2 * m:2 * m + kx]
+        vy = y[3 * m:3 * m + ky]
+        fy = y[4 * m:4 * m + ky]
+        for a in range(kx):
+            vx[a] = qd[rows[a]] + h * qdd[rows[a]]
+        for c in range(ky):
+            vy[c] = qd[cols[c]] + h * qdd[cols[c]]
+            fy[c] = 0.0
+        for a in range(kx):
+            row_g = block[a]
             acc = 0.0
-            for c in range(kk):
-                acc += block[a, c] * vp[c]
-            force_g[modes[a]] = speed * acc
+            for c in range(ky):
+                acc += row_g[c] * vy[c]
+            force_g[rows[a]] = speed * acc
+            if pair:
+                va = vx[a]
+                for c in range(ky):
+                    fy[c] -= row_g[c] * va
+        if pair:
+            for c in range(ky):
+                force_g[cols[c]] = speed * fy[c]
     for i in range(m):
         yi = (c0[i] * q[i] + c1[i] * qd[i] + c2[i] * qdd[i] + y_force[i] + ra * y_inertial[i]
               - force_g[i] * inv_khat[i])
@@ -525,9 +551,9 @@ def run_fast_steps(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, pst: np.ndarr
     steps = out.shape[0]
     n_events = event_step.shape[0]
     sub_steps = table.h.shape[0]
-    y = scratch[0:3 * m]
-    work = scratch[3 * m:3 * m + WORK_SIZE]
-    rest = 3 * m + WORK_SIZE
+    y = scratch[0:Y_SIZE * m]
+    work = scratch[Y_SIZE * m:Y_SIZE * m + WORK_SIZE]
+    rest = Y_SIZE * m + WORK_SIZE
     forces = scratch[rest:rest + 6].reshape((2, 3))
     moments = scratch[rest + 6:rest + 24].reshape((2, 3, 3))
     pvec = scratch[rest + 24:rest + 27]

@@ -32,6 +32,48 @@ GYRO_ZERO = 1e-9
 DAMPING_OFF_DIAGONAL = 1e-9
 
 
+def gyroscopic_split(gq: np.ndarray, coupled: np.ndarray) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The coupled modes of a skew G_q split into two sets X, Y it couples only across.
+
+    The gyroscopic moments of a shaft element couple its two tilts (G. Genta, Dynamics of
+    Rotating Systems, Springer 2005): the tilt modes of one bending plane only to those of the
+    other, so that the graph of the non-zero entries of G_q is two-coloured.
+
+    Args:
+        gq: Phi^T G1 Phi (m x m), entries below GYRO_ZERO of the largest taken as zeros.
+        coupled: the modes with a non-zero entry.
+
+    Returns:
+        X, Y (mode indices), the block G_q[X, Y] and True; or, when G_q is not skew or has
+        no such split, the coupled modes twice, G_q on them and False.
+    """
+    block = gq[np.ix_(coupled, coupled)]
+    scale = max(np.abs(block).max(initial=0.0), 1e-300)
+    pattern = np.abs(block) > GYRO_ZERO * scale
+    dense = (coupled, coupled, np.ascontiguousarray(block), False)
+    if not np.all(np.abs(block + block.T) <= GYRO_ZERO * scale):
+        return dense
+    colour = np.full(coupled.size, -1)
+    for seed in range(coupled.size):
+        if colour[seed] >= 0:
+            continue
+        colour[seed] = 0
+        stack = [seed]
+        while stack:
+            a = stack.pop()
+            for c in np.flatnonzero(pattern[a]):
+                if colour[c] < 0:
+                    colour[c] = 1 - colour[a]
+                    stack.append(int(c))
+                elif colour[c] == colour[a]:
+                    return dense
+    x, y = np.flatnonzero(colour == 0), np.flatnonzero(colour == 1)
+    if x.size > y.size:  # the longer set inside: longer vector loops
+        x, y = y, x
+    return (coupled[x], coupled[y], np.ascontiguousarray(block[np.ix_(x, y)]), True)
+
+
 def _pack(h: GroupHistory, groups: CellGroups) -> fk.GroupsIn:
     return fk.GroupsIn(h.start, h.floats, h.ints, h.n_cells, h.cell_z, h.cell_length,
                        groups.regular_z, groups.regular_length)
@@ -104,12 +146,12 @@ class FastSolver:
         coupled = np.flatnonzero(np.any(
             np.abs(gq) > GYRO_ZERO * max(np.abs(gq).max(), 1e-300), axis=1))
         dofs = system.output_dofs
+        rows, cols, gyro_block, skew_pair = gyroscopic_split(gq, coupled)
         outputs = np.stack([phi[dofs[0]] + system.ratio * phi[dofs[1]], phi[dofs[2]],
                             phi[dofs[3]]])
         self.model = fk.ModalModel(b, np.ascontiguousarray(mean_moments),
-                                   coupled.astype(np.int64),
-                                   np.ascontiguousarray(gq[np.ix_(coupled, coupled)]),
-                                   coupled.size > 0,
+                                   rows.astype(np.int64), cols.astype(np.int64), gyro_block,
+                                   skew_pair, coupled.size > 0,
                                    np.ascontiguousarray(outputs))
         modal_force = phi.T @ system.force
         modal_inertial = phi.T @ inertial_load

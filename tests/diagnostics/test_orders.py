@@ -240,3 +240,29 @@ def test_dense_windows_keep_the_resonance(duration, overlap):
     found = result.resonances[0]
     assert found['frequency_hz'] == pytest.approx(F0, rel=0.01)
     assert {2, 3, 4} <= set(found['harmonics']) <= SWEPT
+
+
+def test_harmonics_that_disagree_on_the_damping_make_it_uncertain():
+    # The same 1200 Hz mode seen with zeta 0.08 by H2 and 0.04 by H3..H7 (as when one band is
+    # widened by a neighbouring peak or the sweep): the estimate must not read as reliable.
+    rate, duration = 8.0, 5.0
+    revs = 10.0 * duration + 0.5 * rate * duration**2
+    u = np.arange(int(revs * N1)) / N1
+    t = 2.0 * u / (10.0 + np.sqrt(100.0 + 2.0 * rate * u))
+    f1 = 10.0 + rate * t
+    te = np.zeros(u.size)
+    for k, a_k in zip(K, A_K, strict=True):
+        zeta = 2 * ZETA if k == 2 else ZETA
+        te += (a_k * sdof(f1 * k * Z1, F0, zeta) * np.exp(2j * np.pi * k * Z1 * u)).real
+    result = analyse(TeBatch(edge_index=np.arange(u.size, dtype=np.int64), time_s=t, te_rad=te))
+    assert len(result.resonances) == 1
+    found = result.resonances[0]
+    assert 2 in found['damping_harmonics']
+    assert 'uncertain' in found['damping_note']
+    lowest = float(found['damping_note'].split('the lowest, ')[1].split(' ')[0])
+    assert lowest == pytest.approx(ZETA, rel=0.2)
+
+
+def test_harmonics_that_agree_on_the_damping_are_not_called_uncertain():
+    found = analyse(ramp_run(10.0, 50.0, 5.0, lambda f: sdof(f, F0, ZETA))).resonances[0]
+    assert 'uncertain' not in found['damping_note']

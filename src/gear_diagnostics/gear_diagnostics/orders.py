@@ -52,6 +52,11 @@ MERGE_TOLERANCE = 5e-4
 #: Peaks whose window smears the track over at most this fraction of the half-power bandwidth
 #: give the damping ratio (more smear widens the band: the ratio is then an upper bound).
 SHARP_SMEAR = 0.5
+#: The damping ratios of a resonance's harmonics agreeing within this relative spread (the
+#: highest used over the lowest of all, - 1) make a reliable estimate; wider, some band is
+#: widened by more than the window (a neighbouring peak, a fast sweep: coast-downs of a few
+#: seconds) and the note says the ratio is uncertain, with the lowest, the nearest bound.
+DAMPING_AGREEMENT = 0.3
 #: Model modes with less of their strain energy in the mesh than this are not TE-visible.
 MODE_MIN_SHARE = 0.01
 #: Windows read in one FFT batch (bounds the memory of long records).
@@ -457,6 +462,9 @@ def _resonances(peaks: Sequence[TrackPeak]) -> list[dict[str, Any]]:
         zeta = np.array([p.damping_ratio for p in cluster])
         zeta0 = _weighted(zeta[sharp], weight[sharp])
         worst = float(smear[sharp].max())
+        # Every bias widens a band (smear, sweep, a neighbour), so any harmonic's lower ratio,
+        # smeared or not, says the estimate is too high.
+        spread = float(zeta[sharp].max() / zeta.min() - 1.0) if zeta.min() > 0 else float('inf')
         out.append({
             'frequency_hz': _weighted(f0, weight),
             'damping_ratio': zeta0,
@@ -472,10 +480,24 @@ def _resonances(peaks: Sequence[TrackPeak]) -> list[dict[str, Any]]:
                 f'damping_harmonics, whose windows smear the track over at most {worst:.0%} of '
                 'the bandwidth'
                 + (', so the damping ratio is an upper bound' if worst > SHARP_SMEAR else '')
+                + (_disagreement(cluster, sharp, spread) if spread > DAMPING_AGREEMENT else '')
             ),
             'peaks': [p.to_dict() for p in cluster],
         })
     return out
+
+
+def _disagreement(cluster: Sequence[TrackPeak], sharp: np.ndarray, spread: float) -> str:
+    """The note's clause when the harmonics disagree on the damping ratio."""
+    floor = min(p.damping_ratio for p, s in zip(cluster, sharp, strict=True) if s)
+    shown = sorted((p for p, s in zip(cluster, sharp, strict=True)
+                    if s or p.damping_ratio < floor), key=lambda p: p.harmonic)
+    low = min(cluster, key=lambda p: p.damping_ratio)
+    ratios = ', '.join(f'H{p.harmonic} {p.damping_ratio:.3f}' for p in shown)
+    return (f'; but the harmonics disagree by {spread:.0%} ({ratios}): a band widened by more '
+            'than the window (a neighbouring peak, a fast sweep such as a short coast-down), '
+            f'so the damping ratio is uncertain; the lowest, {low.damping_ratio:.3f} from '
+            f'H{low.harmonic}, is the nearest bound')
 
 
 def mesh_coupled_modes(modes: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

@@ -29,7 +29,7 @@ import math
 import tempfile
 import time
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from gear_twin_sim.calibration.parameters import rig_toml
 from gear_twin_sim.dynamics import rig_model
 from gear_twin_sim.faults.pit import PitFault, preset_pit
 from gear_twin_sim.scenario import Scenario
@@ -53,33 +54,6 @@ WARM_S = 0.005
 
 def _packaged_text(name: str) -> str:
     return resources.files('gear_twin_sim').joinpath('data', name).read_text()
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, list | tuple):
-        return '[' + ', '.join(_toml_value(v) for v in value) + ']'
-    raise TypeError(f'no TOML form for {value!r}')
-
-
-def dump_toml(doc: Mapping[str, Any]) -> str:
-    """TOML text of a document of scalars, lists of scalars, tables and arrays of tables."""
-    lines = [f'{k} = {_toml_value(v)}' for k, v in doc.items() if not isinstance(v, dict | list)
-             or (isinstance(v, list) and not (v and isinstance(v[0], dict)))]
-    for key, value in doc.items():
-        if isinstance(value, dict):
-            lines.append(f'\n[{key}]')
-            lines.extend(f'{k} = {_toml_value(v)}' for k, v in value.items())
-        elif isinstance(value, list) and value and isinstance(value[0], dict):
-            for item in value:
-                lines.append(f'\n[[{key}]]')
-                lines.extend(f'{k} = {_toml_value(v)}' for k, v in item.items())
-    return '\n'.join(lines) + '\n'
 
 
 def refined_rig(elements: tuple[int, int]) -> dict[str, Any]:
@@ -138,7 +112,7 @@ def _rig_file(directory: Path, elements: tuple[int, int]) -> str | None:
     if elements == (1, 1):
         return None
     path = directory / f'fzg_rig_{nodes}_nodes.toml'
-    path.write_text(dump_toml(doc))
+    path.write_text(rig_toml(doc))
     return str(path)
 
 

@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import tomli_w
+
 from gear_twin_sim.dynamics.errors import ModelError
 
 
@@ -133,29 +135,24 @@ def apply_parameters(doc: Mapping[str, Any], values: Mapping[str, float]) -> dic
     return out
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace('\\', '\\\\').replace('"', '\\"') + '"'
-    if isinstance(value, list | tuple):
-        return '[' + ', '.join(_toml_value(v) for v in value) + ']'
-    raise ModelError(f'cannot write {value!r} to a rig file')
-
-
 def rig_toml(doc: Mapping[str, Any], header: str = '') -> str:
-    """The TOML text of a rig document (tables, then arrays of tables), with comment lines."""
+    """The TOML text of a rig document (written by tomli_w), after ``header`` as comment lines.
+
+    Raises:
+        ModelError: a value TOML cannot hold (None, an object).
+    """
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
-    tables = {k: v for k, v in doc.items() if isinstance(v, Mapping)}
-    arrays = {k: v for k, v in doc.items()
-              if isinstance(v, list) and v and all(isinstance(i, Mapping) for i in v)}
-    lines += [f'{k} = {_toml_value(v)}' for k, v in doc.items()
-              if k not in tables and k not in arrays]
-    for key, table in tables.items():
-        lines += ['', f'[{key}]'] + [f'{k} = {_toml_value(v)}' for k, v in table.items()]
-    for key, items in arrays.items():
-        for item in items:
-            lines += ['', f'[[{key}]]'] + [f'{k} = {_toml_value(v)}' for k, v in item.items()]
-    return '\n'.join(lines) + '\n'
+    try:
+        body = tomli_w.dumps(_plain(doc))
+    except TypeError as exc:
+        raise ModelError(f'cannot write the rig document as TOML: {exc}') from None
+    return '\n'.join([*lines, body]) if lines else body
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with tuples as lists and mappings as dicts (what tomli_w writes)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value

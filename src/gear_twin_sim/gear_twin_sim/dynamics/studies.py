@@ -167,27 +167,15 @@ def sideband_study(time_step_s: float | None = None) -> dict[str, Any]:
     return {'rows': rows}
 
 
-def _toml_value(value: Any) -> str:
-    return json.dumps(value)
-
-
 def variant_toml(pinion_d: float, gear_d: float, span: float, radial: float,
                  width_factor: float = 1.0) -> str:
     """Return the TOML text of the default rig changed as in the mode scan."""
+    from gear_twin_sim.calibration.parameters import rig_toml
+
     doc = _variant(load_rig_model().source, pinion_d, gear_d, span, radial, width_factor)
-    lines = [f'# mode-scan variant: pinion seat {pinion_d} m, gear seat {gear_d} m, span {span} m,'
-             f' radial bearings {radial} N/m, gear-body width x{width_factor}']
-    lines += [f'{k} = {_toml_value(v)}' for k, v in doc.items()
-              if not isinstance(v, dict | list)]
-    for key, value in doc.items():
-        if isinstance(value, dict):
-            lines.append(f'[{key}]')
-            lines += [f'{k} = {_toml_value(v)}' for k, v in value.items()]
-        elif isinstance(value, list):
-            for item in value:
-                lines.append(f'[[{key}]]')
-                lines += [f'{k} = {_toml_value(v)}' for k, v in item.items()]
-    return '\n'.join(lines) + '\n'
+    return rig_toml(doc, f'mode-scan variant: pinion seat {pinion_d} m, gear seat {gear_d} m, '
+                         f'span {span} m, radial bearings {radial} N/m, gear-body width '
+                         f'x{width_factor}')
 
 
 def modes_summary(rig_file: str | None) -> dict[str, Any]:

@@ -209,9 +209,10 @@ def section_markdown(result: dict[str, Any], figure: str, command: str) -> list[
         rel = r['relative_difference']
         diff = '-' if rel is None else f'{100 * rel:+.2f} %'
         zeta = '-' if r['frf_damping_ratio'] is None else f"{r['frf_damping_ratio']:.3f}"
+        mode = '-' if r['frf_mode_hz'] is None else f"{r['frf_mode_hz']:.1f}"
         lines.append(f"| {r['frequency_hz']:.1f} | {', '.join(map(str, r['harmonics']))} "
                      f"| {r['damping_ratio']:.3f} | {r['frf_peak_hz']:.1f} | {zeta} "
-                     f"| {r['frf_mode_hz']:.1f} | {diff} |")
+                     f"| {mode} | {diff} |")
     found = {r['frf_peak_hz'] for r in result['resonances']}
     missed = [p for p in result['frf_peaks_in_band'] if p['frequency_hz'] not in found]
     lines += ['', f"Every resonance within {100 * AGREEMENT:.0f} % of an frf peak: "

@@ -13,6 +13,7 @@ from __future__ import annotations
 import zlib
 from typing import TYPE_CHECKING
 
+import numba as nb
 import numpy as np
 
 from gear_msgs_py.messages import EdgeBatch
@@ -258,6 +259,71 @@ def _hermite_crossings(
     Returns:
         (crossing times in s, interpolated speed in rad/s at those times).
     """
+    edge_t = np.empty(targets.shape[0])
+    edge_speed = np.empty(targets.shape[0])
+    _hermite_newton(t, theta, omega, targets, edge_t, edge_speed,
+                    np.empty((7, targets.shape[0])))
+    return edge_t, edge_speed
+
+
+@nb.njit(cache=True, nogil=True, error_model='numpy')
+def _hermite_newton(t: np.ndarray, theta: np.ndarray, omega: np.ndarray, targets: np.ndarray,
+                    edge_t: np.ndarray, edge_speed: np.ndarray, work: np.ndarray) -> None:
+    """`_hermite_crossings` compiled: its arithmetic in its order, each Newton step one pass.
+
+    The interval of each target is found by one merge walk (targets increasing):
+    theta[right - 1] < target <= theta[right], so the span is positive.
+    """
+    n = targets.shape[0]
+    h_ = work[0]
+    span_ = work[1]
+    y_ = work[2]
+    m0_ = work[3]
+    m1_ = work[4]
+    s_ = work[5]
+    t_ = work[6]
+    last = theta.shape[0] - 1
+    r = 0
+    for i in range(n):
+        while r < last and theta[r] < targets[i]:
+            r += 1
+        k = r - 1
+        t_[i] = t[k]
+        h = t[r] - t[k]
+        span = theta[r] - theta[k]
+        y = targets[i] - theta[k]
+        h_[i] = h
+        span_[i] = span
+        y_[i] = y
+        m0_[i] = omega[k] * h
+        m1_[i] = omega[r] * h
+        s_[i] = min(max(y / span, 0.0), 1.0)
+    for _ in range(_NEWTON_STEPS):
+        for i in range(n):
+            s = s_[i]
+            m0 = m0_[i]
+            m1 = m1_[i]
+            span = span_[i]
+            s2 = s * s
+            value = (s2 * s - 2.0 * s2 + s) * m0 + (3.0 * s2 - 2.0 * s2 * s) * span
+            value += (s2 * s - s2) * m1
+            slope = (3.0 * s2 - 4.0 * s + 1.0) * m0 + (6.0 * s - 6.0 * s2) * span + (
+                3.0 * s2 - 2.0 * s) * m1
+            s = s - (value - y_[i]) / (slope if slope > 0.0 else span)
+            s = 0.0 if s < 0.0 else s
+            s_[i] = 1.0 if s > 1.0 else s
+    for i in range(n):
+        s = s_[i]
+        s2 = s * s
+        edge_t[i] = t_[i] + s * h_[i]
+        edge_speed[i] = ((3.0 * s2 - 4.0 * s + 1.0) * m0_[i] + (6.0 * s - 6.0 * s2) * span_[i]
+                         + (3.0 * s2 - 2.0 * s) * m1_[i]) / h_[i]
+
+
+def _hermite_crossings_numpy(
+    t: np.ndarray, theta: np.ndarray, omega: np.ndarray, targets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`_hermite_crossings` in array operations (the reference of its compiled loop)."""
     right = np.searchsorted(theta, targets, side='left')
     left = right - 1
     h = t[right] - t[left]

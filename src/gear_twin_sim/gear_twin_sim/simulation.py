@@ -458,10 +458,15 @@ class Simulation:
         if not self._started:
             parts.append(self._initial_row())
             self._started = True
+        if self.fast is not None and self.step_count < end_step:
+            parts.append(self._advance_fast(end_step - self.step_count))
         while self.step_count < end_step:
             parts.append(self._run(self._chunk_steps(min(CHUNK_STEPS,
                                                          end_step - self.step_count))))
-        steps = StepResults.concatenate(parts) if parts else self._empty()
+        if not parts:
+            steps = self._empty()
+        else:
+            steps = parts[0] if len(parts) == 1 else StepResults.concatenate(parts)
         edges = {}
         if self.config.encoders:
             edges = {
@@ -471,12 +476,14 @@ class Simulation:
                 'gear': self.encoders['gear'].push(
                     steps.time_s, steps.gear_encoder_angle_rad, steps.gear_encoder_speed_rad_s),
             }
-        index = np.round(steps.time_s / self.dt_s).astype(np.int64)
-        keep = index % self.config.true_te_decimation == 0
-        true_te = TrueTeBatch(time_s=steps.time_s[keep],
-                              pinion_angle_rad=steps.pinion_angle_rad[keep],
-                              te_rad=steps.te_rad[keep],
-                              encoder_te_rad=steps.encoder_te_rad[keep])
+        # the samples are consecutive steps: every decimation-th from the first multiple of it
+        decimation = self.config.true_te_decimation
+        first = round(float(steps.time_s[0]) / self.dt_s) if steps.time_s.size else 0
+        keep = slice((-first) % decimation, None, decimation)
+        true_te = TrueTeBatch(time_s=steps.time_s[keep].copy(),
+                              pinion_angle_rad=steps.pinion_angle_rad[keep].copy(),
+                              te_rad=steps.te_rad[keep].copy(),
+                              encoder_te_rad=steps.encoder_te_rad[keep].copy())
         return SimChunk(edges, true_te, steps)
 
     def _chunk_steps(self, steps: int) -> int:
@@ -535,6 +542,43 @@ class Simulation:
             self._memory_pair, out, events.kernel_args(table.kernel_args()))
         nm.check_failures(failures, steps)
         self.step_count += steps
+        return StepResults.from_loop(time, angles, out, speeds, self.system.ratio,
+                                     self.mesh.geometry.base_radius_m[0])
+
+    def _advance_fast(self, n: int) -> StepResults:
+        """`_run` of ``n`` steps through the fast solver, as chunks of at most CHUNK_STEPS.
+
+        The same chunks as `_run` (the fast solver's are never cut), their outputs written
+        into one array and converted once.
+        """
+        fast = self.fast
+        motion = self.motion
+        first = self.step_count
+        time = (first + 1 + np.arange(n)) * self.dt_s
+        if motion.constant:
+            angles = self.omega * time
+            speeds: np.ndarray | float = self.omega
+            speed_array = np.full(n, self.omega)
+            accel = np.zeros(n)
+        else:
+            angles = motion.angle(time)
+            speed_array = speeds = motion.speed(time)
+            accel = motion.mean_accel(time - self.dt_s, time)
+        out = np.empty((n, nm.N_OUT))
+        for i in range(0, n, CHUNK_STEPS):
+            j = min(i + CHUNK_STEPS, n)
+            start = (first + i) * self.dt_s
+            if motion.constant:
+                failures = fast.run(self.omega * start, angles[i:j], accel[i:j],
+                                    speed_array[i:j], out=out[i:j])[1]
+            else:
+                failures = fast.run(float(motion.angle(start)), angles[i:j], accel[i:j],
+                                    speed_array[i:j], motion.time_of_angle, time[i:j], start,
+                                    out=out[i:j])[1]
+            nm.check_failures(failures, j - i)
+            self.step_count = first + j
+        self.x, self.v, self.a = fast.physical()
+        self.p = fast.pst
         return StepResults.from_loop(time, angles, out, speeds, self.system.ratio,
                                      self.mesh.geometry.base_radius_m[0])
 

@@ -190,7 +190,8 @@ class FastSolver:
     def run(self, start_angle_rad: float, angles_rad: np.ndarray, rigid_accel: np.ndarray,
             speed_rad_s: np.ndarray, time_of_angle: Callable | None = None,
             times_s: np.ndarray | None = None,
-            start_time_s: float = 0.0) -> tuple[np.ndarray, int]:
+            start_time_s: float = 0.0,
+            out: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Integrate one step per rigid-body angle.
 
         Args:
@@ -200,6 +201,8 @@ class FastSolver:
             speed_rad_s: rigid speed at each step end (rad/s), for the gyroscopic term.
             time_of_angle, times_s, start_time_s: at a varying speed, the instants of the
                 contact-line events (mesh_coupling.contact_events).
+            out: (steps, newmark.N_OUT) C-contiguous array the outputs are written to
+                (None: a new one).
 
         Returns:
             The per-step outputs (steps, newmark.N_OUT) and the number of steps whose contact
@@ -213,7 +216,8 @@ class FastSolver:
         # just before / after each instant, as mesh_coupling.contact_events
         offset = 1e-9 + 1e-14 * np.abs(ev_angle)
         h = self.groups.at(np.concatenate([angles, ev_angle - offset, ev_angle + offset]))
-        out = np.empty((steps, nm.N_OUT))
+        if out is None:
+            out = np.empty((steps, nm.N_OUT))
         failures = fk.run_fast_steps(
             self.q, self.qd, self.qdd, self.pst, self.table, self.model, self.law,
             np.ascontiguousarray(rigid_accel, float), np.ascontiguousarray(speed_rad_s, float),

@@ -30,6 +30,12 @@ GYRO_ZERO = 1e-9
 #: Largest off-diagonal of Phi^T C Phi, relative to its diagonal, of a damping the modal
 #: update can take (pseudo-modal damping is diagonal there to rounding).
 DAMPING_OFF_DIAGONAL = 1e-9
+#: The gyroscopic force couples only the modes up to this natural frequency (Hz; every mode
+#: is kept). Its coupling of a pair of modes scales with Omega1 / omega: on a 10 -> 50 Hz
+#: run-up of the default rig, dropping it above 6 kHz moves the TE by 1.1e-6 of its p-p
+#: (above 10 kHz: 3.8e-7), and it cuts the coupled block from 12 x 18 to 6 x 10 modes
+#: (docs/performance.md).
+GYRO_MAX_HZ = 6000.0
 
 
 def gyroscopic_split(gq: np.ndarray, coupled: np.ndarray) -> tuple[
@@ -112,6 +118,8 @@ class FastSolver:
             feed-forward (simulation._inertial_load).
         gyroscopic: G1 (n x n, force -Omega1 G1 x'), or None.
         max_mode_hz: modes above this natural frequency are dropped (None: every mode).
+        gyro_max_hz: the gyroscopic force only on the modes up to this frequency (None: on
+            every mode).
 
     Raises:
         SolverError: the damping is not diagonal in the modes, or no mode is kept.
@@ -120,7 +128,8 @@ class FastSolver:
     def __init__(self, system: DynamicSystem, damping: np.ndarray, mean_moments: np.ndarray,
                  dt_s: float, tolerance_m: float, max_iterations: int,
                  inertial_load: np.ndarray, gyroscopic: np.ndarray | None = None,
-                 max_mode_hz: float | None = None) -> None:
+                 max_mode_hz: float | None = None,
+                 gyro_max_hz: float | None = GYRO_MAX_HZ) -> None:
         self.system = system
         mass = system.mass
         k_bar = system.stiffness + system.basis @ mean_moments @ system.basis.T
@@ -145,6 +154,8 @@ class FastSolver:
             phi.T @ gyroscopic @ phi
         coupled = np.flatnonzero(np.any(
             np.abs(gq) > GYRO_ZERO * max(np.abs(gq).max(), 1e-300), axis=1))
+        if gyro_max_hz is not None:
+            coupled = coupled[frequency[keep][coupled] <= gyro_max_hz]
         dofs = system.output_dofs
         rows, cols, gyro_block, skew_pair = gyroscopic_split(gq, coupled)
         outputs = np.stack([phi[dofs[0]] + system.ratio * phi[dofs[1]], phi[dofs[2]],

@@ -15,3 +15,11 @@ class GearTwinSimError(Exception):
 
 class GearTwinSimInputError(GearTwinSimError, ValueError):
     """Input the simulator cannot use; the message names the input and the value."""
+
+
+class ScenarioError(GearTwinSimInputError):
+    """A scenario file or value is invalid; the message names the file, key and line.
+
+    Defined here, not in scenario.py, so that the checks scenario.py calls (validation.py) can
+    raise it without importing the scenario module.
+    """

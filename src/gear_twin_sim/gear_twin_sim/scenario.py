@@ -33,7 +33,7 @@ from gear_msgs_py.rig_config import (
     check_speed_profile,
     load_stage_torque_nm,
 )
-from gear_twin_sim.errors import GearTwinSimInputError
+from gear_twin_sim.errors import ScenarioError
 
 if TYPE_CHECKING:  # the registry imports the gear config parser; loaded when faults are parsed
     from gear_twin_sim.dynamics.rig_model import RigModel
@@ -52,10 +52,6 @@ MAX_TORQUE_NM = 5000.0
 PAPER_PIT_TABLE: Mapping[str, Any] = {'kind': 'pit', 'preset': 'paper', 'wheel': 'pinion',
                                       'tooth': 0}
 SECTIONS = ('operating_point', 'gear_pair', 'rig', 'encoders', 'timer', 'faults')
-
-
-class ScenarioError(GearTwinSimInputError):
-    """A scenario file or value is invalid; the message names the file, key and line."""
 
 
 @dataclass(frozen=True)

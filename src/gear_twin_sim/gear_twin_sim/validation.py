@@ -15,6 +15,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from gear_twin_sim.errors import ScenarioError
 from gear_twin_sim.gear_spec import MEMBERS, GearConfigError, GearPairSpec
 
 if TYPE_CHECKING:  # both import the numba kernels: loaded only when a check runs
@@ -190,9 +191,9 @@ MAX_INERTIAL_TORQUE_SHARE = 0.5
 def rigid_inertia_kg_m2(rig: RigModel, ratio: float) -> float:
     """The rig's rigid-body inertia referred to the pinion shaft, J = R^T M R (kg m^2).
 
-    R is a unit pinion rotation with the gear shaft at -1/ratio (mesh_coupling.rigid_body_mode).
+    R is a unit pinion rotation with the gear shaft at -1/ratio (dynamics.assembly.rigid_body_mode).
     """
-    from gear_twin_sim.dynamics.mesh_coupling import rigid_body_mode
+    from gear_twin_sim.dynamics.assembly import rigid_body_mode
 
     assembly = rig.assembly()
     mode = rigid_body_mode(assembly.n_dofs, rig.pinion_shaft_nodes, rig.gear_shaft_nodes,
@@ -214,8 +215,6 @@ def check_profile_acceleration(profile: Iterable[tuple[float, float]], inertia_k
     Raises:
         ValueError (ScenarioError): naming the segment, its acceleration and the shortest ramp.
     """
-    from gear_twin_sim.scenario import ScenarioError
-
     points = list(profile)
     limit = MAX_INERTIAL_TORQUE_SHARE * torque_nm / inertia_kg_m2  # rad/s^2
     for i in range(1, len(points)):
@@ -247,8 +246,6 @@ def check_lowest_speed(lowest_hz: float, torque_nm: float, name: str = 'pinion s
     Raises:
         ValueError (ScenarioError): naming the speed, the load and the lowest workable speed.
     """
-    from gear_twin_sim.scenario import ScenarioError
-
     floor = LOWEST_SPEED_HZ_PER_NM * torque_nm
     if lowest_hz < floor:
         raise ScenarioError(

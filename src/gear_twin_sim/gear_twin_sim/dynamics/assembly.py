@@ -106,3 +106,17 @@ class Assembly:
     def stiff_element_names(self) -> list[str]:
         """Return the names of the elements that have stiffness."""
         return [e.name for e in self.elements if np.any(e.matrices()[0])]
+
+
+def rigid_body_mode(n_dofs: int, pinion_nodes: tuple[int, ...], gear_nodes: tuple[int, ...],
+                    ratio: float) -> np.ndarray:
+    """Return R: the DOF pattern of a unit rigid pinion rotation (gear shaft -1/ratio about z).
+
+    Used for Fe2 = -M R theta_r'' (Eq. 3), the inertial load of an unsteady rigid-body speed.
+    """
+    mode = np.zeros(n_dofs)
+    for node in pinion_nodes:
+        mode[DOFS_PER_NODE * (node - 1) + 5] = 1.0
+    for node in gear_nodes:
+        mode[DOFS_PER_NODE * (node - 1) + 5] = -1.0 / ratio
+    return mode

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from gear_twin_sim.dynamics.elements import DOFS_PER_NODE, node_dofs
+from gear_twin_sim.dynamics.elements import node_dofs
 from gear_twin_sim.mesh import kernels
 from gear_twin_sim.mesh.model import MeshModel
 
@@ -283,17 +283,3 @@ def cell_moments(history: CellHistory, step: int, tangent: np.ndarray) -> np.nda
     c = np.stack([np.ones(n), history.line[step, :n], history.axial[step, :n]])
     kl = tangent[:n] * history.length[step, :n]
     return (c * kl) @ c.T
-
-
-def rigid_body_mode(n_dofs: int, pinion_nodes: tuple[int, ...], gear_nodes: tuple[int, ...],
-                    ratio: float) -> np.ndarray:
-    """Return R: the DOF pattern of a unit rigid pinion rotation (gear shaft -1/ratio about z).
-
-    Used for Fe2 = -M R theta_r'' (Eq. 3), the inertial load of an unsteady rigid-body speed.
-    """
-    mode = np.zeros(n_dofs)
-    for node in pinion_nodes:
-        mode[DOFS_PER_NODE * (node - 1) + 5] = 1.0
-    for node in gear_nodes:
-        mode[DOFS_PER_NODE * (node - 1) + 5] = -1.0 / ratio
-    return mode

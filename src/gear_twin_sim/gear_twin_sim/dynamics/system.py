@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_twin_sim.dynamics.assembly import Assembly
+from gear_twin_sim.dynamics.assembly import Assembly, rigid_body_mode
 from gear_twin_sim.dynamics.elements import THETA, node_dofs
 from gear_twin_sim.dynamics.errors import ModelError, SolverError
 from gear_twin_sim.dynamics.mesh_coupling import (
@@ -15,7 +15,6 @@ from gear_twin_sim.dynamics.mesh_coupling import (
     cell_history,
     cell_moments,
     contact_law,
-    rigid_body_mode,
     structural_basis,
 )
 from gear_twin_sim.dynamics.newmark import contact_solve, contact_workspace

@@ -5,7 +5,9 @@ run time), so a bag remade on another machine is not the same bytes. What must h
 
 - the same messages: topics, order and time stamps (simulated time, from the step count);
 - the rig configuration: the same keys and the same strings, integers and booleans; every
-  float within ``CONFIG_REL`` relative;
+  float within ``CONFIG_REL`` relative, but the modes' mesh strain-energy shares (fractions
+  0..1 from eigenvectors; near-degenerate modes and shares of 1e-30 differ between CPUs in
+  more than the last digits) within ``SHARE_ABS`` absolute;
 - each encoder's edge stream: the same batches (first index and length), every edge within
   ``EDGE_TICKS`` timer tick, and at most a share ``EDGE_SHARE`` of the edges off at all (an
   edge whose exact time falls within a rounding error of a tick boundary may latch either
@@ -29,6 +31,7 @@ from gear_msgs_py.messages import EdgeBatch, TrueTeBatch
 EDGE_TICKS = 1
 EDGE_SHARE = 1e-4
 CONFIG_REL = 1e-9
+SHARE_ABS = 1e-6
 TRUTH_REL = 1e-9
 WINDOW_REVS = 9  # three hunting periods of the 16/24 pair (0.3 s at 30 Hz)
 WHEELS = ('pinion', 'gear')
@@ -71,6 +74,8 @@ def config_differences(made: Any, reference: Any, where: str = 'config') -> list
                 for d in config_differences(a, b, f'{where}[{i}]')]
     if isinstance(reference, float) and isinstance(made, float):
         if abs(made - reference) <= CONFIG_REL * max(abs(made), abs(reference)):
+            return []
+        if where.endswith('.mesh_strain_energy_share') and abs(made - reference) <= SHARE_ABS:
             return []
         rel = abs(made - reference) / max(abs(made), abs(reference))
         return [f'{where}: {made!r} != {reference!r} (relative {rel:.2g} > {CONFIG_REL:g})']

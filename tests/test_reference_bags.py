@@ -37,8 +37,11 @@ SHORT_RUN = ['simulate', '--load-stage', '5', '--speed-hz', '25', '--duration', 
              '{"timer_jitter_rms_s": 2e-8, "graduation_error_rms_rad": 1e-5}']
 
 
-def test_the_readme_documents_both_reference_bags():
-    assert len(COMMANDS) == 2
+RUNUP = REPO / 'bags' / 'fzg_c_ls7_runup_10_50hz_healthy'
+
+
+def test_the_readme_documents_the_three_reference_bags():
+    assert len(COMMANDS) == 3
     for command in COMMANDS:
         out = command.split('--out ')[1].split()[0]
         assert (REPO / out / 'metadata.yaml').exists(), out
@@ -132,6 +135,23 @@ def test_a_config_float_off_by_1e_6_relative_is_a_difference(pitted):
     found = content_differences(_with_config(pitted, 'loop_pretwist_rad', 1 + 1e-6), pitted)
     assert len(found) == 1 and found[0].startswith('config.model.loop_pretwist_rad: ')
     assert 'relative 1e-06 > 1e-09' in found[0]
+
+
+def test_mesh_shares_of_the_modes_are_equal_within_1e_6_absolute():
+    """A run-up's config carries the model's modes; a share is a fraction 0..1."""
+    modes = read_contents(RUNUP).config['model']['modes']
+    assert len(modes) == 36 and all(0.0 <= m['mesh_strain_energy_share'] <= 1.0 for m in modes)
+    made = {'modes': [{'frequency_hz': 900.0, 'mesh_strain_energy_share': 4e-31}]}
+    near = {'modes': [{'frequency_hz': 900.0, 'mesh_strain_energy_share': 5e-31}]}
+    assert config_differences(made, near) == []  # 25 % relative, 1e-31 absolute: noise
+    far = {'modes': [{'frequency_hz': 900.0, 'mesh_strain_energy_share': 0.15 + 2e-6}]}
+    ref = {'modes': [{'frequency_hz': 900.0, 'mesh_strain_energy_share': 0.15}]}
+    (found,) = config_differences(far, ref)
+    assert found.startswith('config.modes[0].mesh_strain_energy_share: ')
+    # the frequency keeps the relative rule
+    (found,) = config_differences({'modes': [{'frequency_hz': 900.001}]},
+                                  {'modes': [{'frequency_hz': 900.0}]})
+    assert found.startswith('config.modes[0].frequency_hz: ')
 
 
 def test_config_strings_and_integers_must_be_equal():

@@ -25,9 +25,10 @@ $(STAMP): requirements.txt $(foreach p,$(PKGS),$(p)/setup.py)
 demo: $(STAMP)
 	$(BIN)/python -m gear_twin_bringup.demo
 
+# two pytest-xdist workers, one per core: the DDS tests take a domain per worker (tests/dds_domains.py)
 test: $(STAMP)
 	$(BIN)/python -m ruff check src tests benchmarks
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2
 
 lint: $(STAMP)
 	$(BIN)/python -m ruff check src tests benchmarks

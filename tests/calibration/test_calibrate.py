@@ -170,3 +170,21 @@ def test_paper_refuses_a_rig_that_does_not_load(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith('gear-diagnostics paper: error: --config')
     assert not (tmp_path / 'p').exists()
+
+
+
+def test_a_bag_of_another_gear_pair_than_the_model_is_refused(measured, capsys):
+    # FZG A and FZG C share z 16/24, m_n 4.5 mm and a = 91.5 mm but differ in face width
+    # (20 vs 14 mm) and profile shift (DIN ISO 14635-1): the tooth counts alone cannot tell
+    out = measured['tmp'] / 'pair.toml'
+    bag = str(measured['pair_a'])
+    common = ['--free', 'bearing_radial_scale=0.2:2', '--iterations', '0', '--out', str(out)]
+    for gear in ([], ['--gear-config', 'fzg_c']):
+        assert sim_main(['calibrate', bag, *gear, *common]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and 'another gear pair' in err[0]
+        assert 'b 20 mm' in err[0] and 'b 14 mm' in err[0] and 'fzg_c' in err[0]
+        assert not out.exists()
+    assert sim_main(['calibrate', bag, '--gear-config', 'fzg_a', '--config', 'fzg_rig_a',
+                     *common]) == 0
+    assert out.exists()

@@ -39,6 +39,8 @@ from gear_twin_validation.calibrate_features import (
     CalibrationError,
     bag_features,
     check_same_pair,
+    describe_pair,
+    pair_key,
     te_harmonics_um,
 )
 
@@ -480,10 +482,10 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     pair = gear_config.pair
     for f in features:
         g = f.config.gear_pair
-        if (g.pinion_teeth, g.gear_teeth) != (pair.pinion_teeth, pair.gear_teeth):
-            raise CalibrationError(f'bag {f.path} is of a {g.pinion_teeth}/{g.gear_teeth} pair, '
-                                   f'the model of {pair.pinion_teeth}/{pair.gear_teeth} '
-                                   f'(--gear-config)')
+        if pair_key(g) != pair_key(pair) and not force:
+            raise CalibrationError(f'bag {f.path} is of another gear pair ({describe_pair(g)}) '
+                                   f'than the model {gear_name} ({describe_pair(pair)}): give '
+                                   f'its pair with --gear-config (or --force)')
     mesh = MeshModel.from_config(gear_config)
     problem = Problem(features, rig.source, mesh, free)
     x0 = np.log([problem.nominal[p.name] for p in free])

@@ -173,12 +173,30 @@ def bag_features(path: str | Path, force: bool = False) -> BagFeatures:
     return out
 
 
+def pair_key(g: Any) -> tuple:
+    """What makes a gear pair (teeth, module, angles, width, shift, centre distance).
+
+    ``g`` is a bag's ``RigConfig.gear_pair`` or a gear file's pair: both name their fields
+    alike. Lengths are rounded to 1 nm, angles to 1 urad, profile shifts to 1e-4.
+    """
+    return (int(g.pinion_teeth), int(g.gear_teeth), round(float(g.normal_module_m), 9),
+            round(float(g.pressure_angle_rad), 6), round(float(g.helix_angle_rad), 6),
+            round(float(g.face_width_m), 9), tuple(round(float(x), 4) for x in g.profile_shift),
+            round(float(g.centre_distance_m), 9))
+
+
+def describe_pair(g: Any) -> str:
+    """A short description of a gear pair for a message."""
+    shift = ', '.join(f'{float(x):.4g}' for x in g.profile_shift)
+    return (f'z {g.pinion_teeth}/{g.gear_teeth}, m_n {float(g.normal_module_m) * 1e3:.4g} mm, '
+            f'b {float(g.face_width_m) * 1e3:.4g} mm, x [{shift}], '
+            f'beta {math.degrees(float(g.helix_angle_rad)):.4g} deg, '
+            f'a {float(g.centre_distance_m) * 1e3:.4g} mm')
+
+
 def gear_pair_key(config: RigConfig) -> tuple:
-    """What makes two bags the same gear pair (tooth numbers, module, angles, width, shift)."""
-    g = config.gear_pair
-    return (g.pinion_teeth, g.gear_teeth, round(g.normal_module_m, 9),
-            round(g.pressure_angle_rad, 6), round(g.helix_angle_rad, 6),
-            round(g.face_width_m, 6), tuple(round(x, 4) for x in g.profile_shift))
+    """What makes two bags the same gear pair (``pair_key`` of the bag's gear pair)."""
+    return pair_key(config.gear_pair)
 
 
 def check_same_pair(features: list[BagFeatures]) -> None:

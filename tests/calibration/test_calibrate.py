@@ -188,3 +188,12 @@ def test_a_bag_of_another_gear_pair_than_the_model_is_refused(measured, capsys):
     assert sim_main(['calibrate', bag, '--gear-config', 'fzg_a', '--config', 'fzg_rig_a',
                      *common]) == 0
     assert out.exists()
+
+
+def test_the_same_bag_twice_is_refused(measured, capsys):
+    bag = measured['7_30']
+    twice = f'{bag.parent}/./{bag.name}'  # another spelling of the same path
+    assert sim_main(['calibrate', str(bag), twice, '--free', 'modal_damping',
+                     '--iterations', '0', '--out', str(measured['tmp'] / 'twice.toml')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'given twice' in err[0]

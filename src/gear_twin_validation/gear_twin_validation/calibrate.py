@@ -470,6 +470,11 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     names = [p.name for p in free]
     if len(set(names)) != len(names):
         raise CalibrationError(f'a parameter is free twice: {names}')
+    resolved = [Path(b).resolve() for b in bags]
+    twice = sorted({b for b, r in zip(bags, resolved, strict=True) if resolved.count(r) > 1})
+    if twice:
+        raise CalibrationError(f'bag given twice: {", ".join(twice)} (one run is one '
+                               f'measurement)')
     features = [bag_features(b, force) for b in bags]
     check_same_pair(features)
     rig_name = rig_file or DEFAULT_RIG

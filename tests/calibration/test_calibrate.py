@@ -197,3 +197,13 @@ def test_the_same_bag_twice_is_refused(measured, capsys):
                      '--iterations', '0', '--out', str(measured['tmp'] / 'twice.toml')]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'given twice' in err[0]
+
+
+def test_bounds_outside_a_parameters_valid_range_are_refused_before_the_run(measured, capsys):
+    for free, valid in (('mesh_stiffness_scale=0.1:10', '0.2..5'),
+                        ('mesh_stiffness_scale=0.5:6', '0.2..5'),
+                        ('modal_damping=0.1:1', '0..1')):
+        assert sim_main(['calibrate', str(measured['7_30']), '--free', free]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1, err  # refused when the options are read: no progress line
+        assert free.split('=')[0] in err[0] and valid in err[0]

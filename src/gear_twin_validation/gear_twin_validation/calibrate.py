@@ -89,8 +89,10 @@ def parse_free(text: str) -> FreeParameter:
             raise CalibrationError(f'--free {text}: expected NAME=LO:HI')
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
         raise CalibrationError(f'--free {text}: need 0 < LO < HI, got {lo:g}:{hi:g}')
-    if name == 'modal_damping' and hi >= 1.0:
-        raise CalibrationError(f'--free {text}: modal_damping must stay below 1')
+    low, high = PARAMETERS[name].valid_range
+    if lo < low or hi > high or (name == 'modal_damping' and hi >= high):
+        raise CalibrationError(f'--free {text}: the bounds of {name} must lie in '
+                               f'{low:g}..{high:g}, got {lo:g}:{hi:g}')
     return FreeParameter(name, lo, hi)
 
 

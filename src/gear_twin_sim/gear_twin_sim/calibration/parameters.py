@@ -27,12 +27,15 @@ class NamedParameter:
         entries: the rig-file entries it changes (for the documentation and the report).
         default_bounds: search interval when ``--free NAME`` gives none.
         is_factor: True for a factor on the entries (nominal 1), False for an absolute value.
+        valid_range: the values the rig file accepts (open at 0 and at infinity): a search
+            interval must lie inside it.
     """
 
     name: str
     entries: str
     default_bounds: tuple[float, float]
     is_factor: bool = True
+    valid_range: tuple[float, float] = (0.0, math.inf)
 
 
 PARAMETERS: dict[str, NamedParameter] = {p.name: p for p in (
@@ -46,8 +49,10 @@ PARAMETERS: dict[str, NamedParameter] = {p.name: p for p in (
     NamedParameter('drive_inertia_scale',
                    'disks[*] with mass_kg at the drive and load nodes ([torque]): mass_kg, '
                    'polar_inertia_kg_m2, diametral_inertia_kg_m2', (0.1, 10.0)),
-    NamedParameter('mesh_stiffness_scale', '[mesh] stiffness_scale', (0.5, 2.0)),
-    NamedParameter('modal_damping', '[dynamics] modal_damping', (0.01, 0.3), is_factor=False),
+    NamedParameter('mesh_stiffness_scale', '[mesh] stiffness_scale', (0.5, 2.0),
+                   valid_range=(0.2, 5.0)),
+    NamedParameter('modal_damping', '[dynamics] modal_damping', (0.01, 0.3), is_factor=False,
+                   valid_range=(0.0, 1.0)),
     NamedParameter('loop_stiffness_scale',
                    'torsional_springs[*] joining the drive and load nodes: '
                    'stiffness_nm_per_rad', (0.1, 10.0)),

@@ -172,7 +172,6 @@ def test_paper_refuses_a_rig_that_does_not_load(tmp_path, capsys):
     assert not (tmp_path / 'p').exists()
 
 
-
 def test_a_bag_of_another_gear_pair_than_the_model_is_refused(measured, capsys):
     # FZG A and FZG C share z 16/24, m_n 4.5 mm and a = 91.5 mm but differ in face width
     # (20 vs 14 mm) and profile shift (DIN ISO 14635-1): the tooth counts alone cannot tell
@@ -207,3 +206,66 @@ def test_bounds_outside_a_parameters_valid_range_are_refused_before_the_run(meas
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1, err  # refused when the options are read: no progress line
         assert free.split('=')[0] in err[0] and valid in err[0]
+
+
+def test_a_parameter_the_features_do_not_change_is_not_identified(measured, capsys):
+    # at constant speed the drive and load disks turn at a steady speed: their inertia does
+    # not enter the mesh-frequency response the harmonics measure
+    out = measured['tmp'] / 'inertia.toml'
+    assert sim_main(['calibrate', str(measured['7_30']), '--free', 'bearing_radial_scale=0.2:2',
+                     '--free', 'drive_inertia_scale', '--iterations', '0', '--out', str(out),
+                     '--json']) == 0
+    report = json.loads(capsys.readouterr().out)
+    p = report['parameters']
+    assert p['drive_inertia_scale']['ci95'] is None
+    assert not p['drive_inertia_scale']['identified']
+    assert report['not_identified'] == ['drive_inertia_scale']
+    assert any('drive_inertia_scale' in n and 'not identified' in n for n in report['notes'])
+    lo, hi = p['bearing_radial_scale']['ci95']
+    assert lo < p['bearing_radial_scale']['value'] < hi and hi / lo > 1.01
+
+
+def test_identified_columns_of_the_jacobian():
+    from gear_twin_validation.calibrate import identified
+
+    jac = np.array([[1.0, 0.0, 2.0, 1e-9], [0.5, 0.0, -1.0, 0.0], [0.2, 0.0, 0.0, 0.0]])
+    assert identified(jac).tolist() == [True, False, True, False]
+    assert identified(np.zeros((3, 2))).tolist() == [False, False]
+
+
+def test_a_pass_that_moves_a_value_by_more_than_5_percent_is_not_converged():
+    from gear_twin_validation.calibrate import convergence
+
+    params = {'modal_damping': {'identified': True}, 'bearing_radial_scale': {'identified': True}}
+    converged, note = convergence(params, {'modal_damping': 0.0919, 'bearing_radial_scale': 0.5},
+                                  {'modal_damping': 0.0200, 'bearing_radial_scale': 0.501})
+    assert not converged and 'not converged' in note and 'modal_damping +359.5%' in note
+    assert 'bearing_radial_scale' not in note
+    assert math.isclose(params['modal_damping']['change_last_pass'], 0.0919 / 0.02 - 1,
+                        rel_tol=1e-9)
+    converged, note = convergence(params, {'modal_damping': 0.1, 'bearing_radial_scale': 0.5},
+                                  {'modal_damping': 0.098, 'bearing_radial_scale': 0.51})
+    assert converged and note is None
+
+
+def test_text_report_prints_the_change_and_the_notes():
+    from gear_twin_validation.calibrate_commands import _text
+
+    report = {'rig_file': 'r.toml', 'start_rig': 'fzg_rig', 'features': 10,
+              'parameters': {'modal_damping': {'value': 0.0919, 'ci95': [0.048, 0.176],
+                                               'lo': 0.02, 'hi': 0.2, 'at_bound': False,
+                                               'change_last_pass': 3.595}},
+              'notes': ['not converged: the last correction pass moved modal_damping +359.5%'],
+              'correlation': {'not_separable': [], 'threshold': 0.9},
+              'before_is': 'surrogate', 'after_is': 'surrogate', 'residual_rms_log': {}}
+    text = _text(report)
+    assert 'change_last_pass +359.5%' in text and 'note: not converged' in text
+
+
+def test_three_free_parameters_give_no_sobol_warning(measured, capsys, recwarn):
+    out = measured['tmp'] / 'three.toml'
+    assert sim_main(['calibrate', str(measured['7_30']), '--free', 'modal_damping=0.02:0.2',
+                     '--free', 'pinion_shaft_diameter_scale', '--free', 'bearing_radial_scale',
+                     '--iterations', '0', '--out', str(out)]) == 0
+    assert not [w for w in recwarn if 'Sobol' in str(w.message)]
+    assert 'Sobol' not in capsys.readouterr().err

@@ -22,6 +22,7 @@ variance; the correlation matrix names the parameters TE cannot tell apart.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import tempfile
 import time
@@ -54,6 +55,8 @@ CHECK_HUNTING_PERIODS = 2
 CORRELATED = 0.9         # |correlation| above which two parameters are not told apart
 BOUND_TOLERANCE = 1e-3   # relative distance to a bound reported as at_bound
 START_GRID = 7           # coarse-search points per free parameter (one or two free)
+UNIDENTIFIED = 1e-6      # Jacobian column norm (of the largest) below which: not identified
+CONVERGED_CHANGE = 0.05  # |change in the last correction pass| above which: not converged
 
 
 @dataclass(frozen=True)
@@ -222,7 +225,8 @@ class Problem:
         Resonant features make the cost multi-modal (a harmonic amplified by one mode at one
         parameter set and by another elsewhere), so a local search from the nominal point can
         stop in the wrong valley: a grid of 7 points per parameter (one or two free), or a
-        scrambled Sobol sample of 16 per parameter (more), evaluated on the surrogate.
+        scrambled Sobol sample of at least 16 per parameter (more; rounded up to a power of 2),
+        evaluated on the surrogate.
         """
         lo = np.log([p.lo for p in self.free])
         hi = np.log([p.hi for p in self.free])
@@ -233,7 +237,8 @@ class Problem:
         else:
             from scipy.stats import qmc
 
-            sample = qmc.Sobol(n, scramble=True, seed=0).random(16 * n)
+            m = math.ceil(math.log2(16 * n))  # a power of 2 keeps Sobol's balance
+            sample = qmc.Sobol(n, scramble=True, seed=0).random_base2(m)
             points = lo + sample * (hi - lo)
         points = np.vstack([np.clip(x0, lo, hi), points])
         costs = [float(np.sum(self.residuals(x) ** 2)) for x in points]
@@ -381,16 +386,30 @@ def dask_mapper(address: str) -> Callable[[Callable[..., Any], Sequence[tuple]],
 
 # ---- report ----------------------------------------------------------------------------------
 
+def identified(jac: np.ndarray) -> np.ndarray:
+    """Which columns of the Jacobian constrain their parameter (not zero or near zero).
+
+    A column whose norm is below ``UNIDENTIFIED`` of the largest one (or is zero) is a
+    parameter the features do not change: its interval is unbounded, not [value, value].
+    """
+    norms = np.linalg.norm(np.nan_to_num(jac), axis=0)
+    top = float(np.max(norms)) if norms.size else 0.0
+    return (norms > UNIDENTIFIED * top) & (norms > 1e-12)
+
+
 def _interval_report(problem: Problem, result: Any) -> tuple[dict[str, Any], list[list[float]]]:
     x = np.asarray(result.x)
     jac = np.asarray(result.jac)
     m, n = jac.shape
-    dof = max(m - n, 1)
+    keep = identified(jac)
+    dof = max(m - int(keep.sum()), 1)
     s2 = float(2.0 * result.cost / dof)
-    try:
-        cov = np.linalg.pinv(jac.T @ jac) * s2
-    except np.linalg.LinAlgError:
-        cov = np.full((n, n), np.nan)
+    cov = np.full((n, n), np.nan)
+    idx = np.flatnonzero(keep)
+    if idx.size:
+        sub = jac[:, idx]
+        with contextlib.suppress(np.linalg.LinAlgError):
+            cov[np.ix_(idx, idx)] = np.linalg.pinv(sub.T @ sub) * s2
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid='ignore', divide='ignore'):
         corr = cov / np.outer(sd, sd)
@@ -399,11 +418,37 @@ def _interval_report(problem: Problem, result: Any) -> tuple[dict[str, Any], lis
         value = math.exp(x[i])
         at_bound = bool(abs(math.log(value / p.lo)) < BOUND_TOLERANCE
                         or abs(math.log(p.hi / value)) < BOUND_TOLERANCE)
+        ci = [math.exp(x[i] - 1.96 * sd[i]), math.exp(x[i] + 1.96 * sd[i])] \
+            if keep[i] and math.isfinite(sd[i]) else None
         params[p.name] = {'value': value, 'lo': p.lo, 'hi': p.hi, 'at_bound': at_bound,
-                          'nominal': problem.nominal[p.name],
-                          'ci95': [math.exp(x[i] - 1.96 * sd[i]), math.exp(x[i] + 1.96 * sd[i])]}
+                          'nominal': problem.nominal[p.name], 'identified': bool(keep[i]),
+                          'ci95': ci}
     corr_list = [[float(v) if math.isfinite(v) else None for v in row] for row in corr]
     return params, corr_list
+
+
+def convergence(params: Mapping[str, dict[str, Any]], values: Mapping[str, float],
+                previous: Mapping[str, float]) -> tuple[bool, str | None]:
+    """Set each parameter's ``change_last_pass``; converged unless one moved > 5 %.
+
+    Args:
+        params: the report's parameters (changed in place: ``change_last_pass`` added).
+        values: the estimate after the last correction pass.
+        previous: the estimate before it.
+
+    Returns:
+        (converged, the "not converged" note or None).
+    """
+    moved = []
+    for name, p in params.items():
+        p['change_last_pass'] = float(values[name] / previous[name] - 1.0)
+        if p.get('identified', True) and abs(p['change_last_pass']) > CONVERGED_CHANGE:
+            moved.append(f'{name} {p["change_last_pass"]:+.1%}')
+    if not moved:
+        return True, None
+    return False, (f'not converged: the last correction pass moved {", ".join(moved)} (more '
+                   f'than {CONVERGED_CHANGE:.0%}); run more --iterations, and take the change '
+                   f'as the uncertainty, not the 95 % interval')
 
 
 def _residual_table(problem: Problem, before: np.ndarray, after: np.ndarray,
@@ -528,10 +573,15 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
             problem, problem.values(x), gear_name, mapper))
     values = problem.values(np.asarray(result.x))
     params, corr = _interval_report(problem, result)
+    notes = []
+    not_identified = [name for name, p in params.items() if not p['identified']]
+    if not_identified:
+        notes.append(f'not identified by these features (no sensitivity; no interval): '
+                     f'{", ".join(not_identified)}')
+    converged = True
     if len(history) > 1:  # how far the last correction pass moved each value (convergence)
-        previous = history[-2]['values']
-        for name, p in params.items():
-            p['change_last_pass'] = float(values[name] / previous[name] - 1.0)
+        converged, note = convergence(params, values, history[-2]['values'])
+        notes += [note] if note else []
     surrogate_after = problem.predict(values)
     before = full_before if np.isfinite(full_before).any() else surrogate_before
     after = full_after if np.isfinite(full_after).any() else surrogate_after
@@ -552,6 +602,9 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
              'resonance_damping': ('resonance_damping',)}
     return {
         'parameters': params,
+        'not_identified': not_identified,
+        'converged': converged,
+        'notes': notes,
         'correlation': {'names': names, 'matrix': corr,
                         'not_separable': pairs, 'threshold': CORRELATED},
         'rig_file': str(out_path),

@@ -61,8 +61,14 @@ def _text(report: dict[str, Any]) -> str:
              f"{report['features']} features)"]
     for name, p in report['parameters'].items():
         bound = ' AT BOUND' if p['at_bound'] else ''
-        lines.append(f"  {name:30s} {p['value']:.4g}  95 % [{p['ci95'][0]:.4g}, "
-                     f"{p['ci95'][1]:.4g}]  bounds [{p['lo']:g}, {p['hi']:g}]{bound}")
+        ci = 'not identified' if p['ci95'] is None else \
+            f"95 % [{p['ci95'][0]:.4g}, {p['ci95'][1]:.4g}]"
+        change = '' if 'change_last_pass' not in p else \
+            f"  change_last_pass {p['change_last_pass']:+.1%}"
+        lines.append(f"  {name:30s} {p['value']:.4g}  {ci}  bounds [{p['lo']:g}, "
+                     f"{p['hi']:g}]{change}{bound}")
+    for note in report.get('notes', []):
+        lines.append(f'  note: {note}')
     for a, b in report['correlation']['not_separable']:
         lines.append(f'  {a} and {b} are not told apart by these features '
                      f"(|correlation| > {report['correlation']['threshold']})")

@@ -7,11 +7,11 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from gear_msgs_py.rigid_motion import RigidMotion
 from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.mesh_coupling import contact_events
 from gear_twin_sim.gear_config import load_gear_config
 from gear_twin_sim.mesh.model import MeshModel
-from gear_twin_sim.rigid_motion import RigidMotion
 
 DT = 6.25e-6
 

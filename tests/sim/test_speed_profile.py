@@ -16,8 +16,8 @@ from gear_msgs_py.rig_config import (
     parse_speed_profile,
     profile_speed_hz,
 )
+from gear_msgs_py.rigid_motion import RigidMotion
 from gear_twin_sim.cli import main as sim_main
-from gear_twin_sim.rigid_motion import RigidMotion
 from gear_twin_sim.scenario import (
     ScenarioError,
     healthy_scenario,

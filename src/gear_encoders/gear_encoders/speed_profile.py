@@ -10,7 +10,8 @@ turned
     r(t) = R_k + f_k (t - t_k) + a_k (t - t_k)^2 / 2,   a_k = (f_{k+1} - f_k) / (t_{k+1} - t_k)
 
 revolutions at time t of segment k, R_k the revolutions up to t_k (exact integral of the
-piecewise-linear speed). ``time_of_revs`` inverts it in closed form, so the mean speed the
+piecewise-linear speed). ``time_of_revs`` inverts it in closed form (gear_msgs_py.rigid_motion,
+the twin's own rigid-body motion), so the mean speed the
 profile predicts over the edges i0..i1 of a pinion disk of N lines is
 
     (i1 - i0) / N / (T(i1 / N) - T(i0 / N)).
@@ -28,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gear_msgs_py.rig_config import profile_speed_hz
+from gear_msgs_py.rigid_motion import RigidMotion
 
 if TYPE_CHECKING:
     from gear_msgs_py.rig_config import OperatingPoint
@@ -75,30 +77,21 @@ class SpeedSchedule:
         """Configured pinion speed at the given profile times, Hz (held beyond both ends)."""
         return profile_speed_hz(np.column_stack((self.times_s, self.speeds_hz)), time_s)
 
-    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Revolutions R_k at each profile time, and the speed and acceleration after it."""
-        dt = np.diff(self.times_s)
-        revs = np.concatenate(([0.0], np.cumsum(0.5 * (self.speeds_hz[1:]
-                                                        + self.speeds_hz[:-1]) * dt)))
-        accel = np.append(np.diff(self.speeds_hz) / dt, 0.0) if dt.size else np.zeros(1)
-        return revs, self.speeds_hz, accel
+    @cached_property
+    def _motion(self) -> RigidMotion:
+        """The rigid-body motion of the schedule (gear_msgs_py.rigid_motion)."""
+        if self.times_s.size < 2:
+            return RigidMotion((), float(self.speeds_hz[0]))
+        return RigidMotion(np.column_stack((self.times_s, self.speeds_hz)), 0.0)
 
     def time_of_revs(self, revs: np.ndarray | float) -> np.ndarray:
         """Profile time at which the pinion has turned ``revs`` revolutions since t = 0, s.
 
-        Within segment k, dr = f_k tau + a_k tau^2 / 2 gives
-        tau = 2 dr / (f_k + sqrt(f_k^2 + 2 a_k dr)), a form that holds for a_k = 0 too and
-        stays accurate when a_k is small (no cancellation). Speeds are > 0 (the rig's range),
-        so r(t) is increasing and the inverse unique. Negative revolutions (before the
-        stream's first edge) are extrapolated at the first speed.
+        The closed-form inverse of the integrated piecewise-linear speed
+        (``RigidMotion.time_of_angle``); before the stream's first edge (negative revolutions)
+        the first segment is extended.
         """
-        r = np.asarray(revs, dtype=float)
-        start, speed, accel = self._segments()
-        k = np.clip(np.searchsorted(start, r, side='right') - 1, 0, start.size - 1)
-        dr = r - start[k]
-        f, a = speed[k], accel[k]
-        root = np.sqrt(np.maximum(f * f + 2.0 * a * dr, 0.0))
-        return self.times_s[k] + 2.0 * dr / (f + root)
+        return self._motion.time_of_angle(2.0 * np.pi * np.asarray(revs, dtype=float))
 
     def mean_speed_hz(self, revs_start: np.ndarray, revs_end: np.ndarray) -> np.ndarray:
         """Mean configured pinion speed between two turned angles (revolutions), Hz."""

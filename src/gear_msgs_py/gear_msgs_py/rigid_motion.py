@@ -4,8 +4,9 @@ A run's speed is either constant or a speed profile (``operating_point.speed_pro
 docs/scenario.md): piecewise linear in time and held at its last value. For piecewise linear
 omega(t) the rigid-body angle theta_r(t) = int_0^t omega is exact in closed form (quadratic
 within a segment), and so is its inverse t(theta_r), which places the contact-line events and
-the sub-steps at a varying speed. Before t = 0 the first segment is extended (the quasi-static
-start looks one step back).
+the sub-steps at a varying speed in the twin, and maps a turned angle back to the time of the
+profile in the encoders' consistency checks (gear_encoders.speed_profile). Before t = 0 the
+first segment is extended (the quasi-static start looks one step back). Pure numpy.
 """
 
 from __future__ import annotations

@@ -48,6 +48,7 @@ from gear_msgs_py.rig_config import (
     nominal_speed_range_hz,
 )
 from gear_msgs_py.rig_config import Scenario as RunDescription
+from gear_msgs_py.rigid_motion import RigidMotion
 from gear_twin_sim.dynamics import newmark as nm
 from gear_twin_sim.dynamics.damping import modal_damping_matrix
 from gear_twin_sim.dynamics.elements import THETA, node_dofs
@@ -64,7 +65,6 @@ from gear_twin_sim.encoder_imperfections import EncoderImperfections
 from gear_twin_sim.encoder_model import EncoderModel
 from gear_twin_sim.mesh.model import MeshModel
 from gear_twin_sim.numba_cache import prepare_kernels
-from gear_twin_sim.rigid_motion import RigidMotion
 from gear_twin_sim.scenario import (
     WHEELS,
     Encoders,

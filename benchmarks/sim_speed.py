@@ -7,7 +7,9 @@ Besides the wall-clock real-time factor it reports the CPU-time one (simulated t
 seconds of this process). ``max_harmonic_error`` compares the ground-truth TE of both runs
 (the same steps): the amplitudes of mesh harmonics H1..H10, least-squares fitted over whole
 pinion revolutions after the first 0.01 s, relative to the reference's; ``te_rms_difference``
-is the RMS of their difference over the reference TE's peak-to-peak.
+is the RMS of their difference over the reference TE's peak-to-peak. With ``--runup`` a third
+run, the fast solver at the constant 30 Hz, takes its turns in the same alternation, and
+``run_up_over_constant`` is the run-up's real-time factor over that run's (wall and CPU).
 Reproduce: .venv/bin/python benchmarks/sim_speed.py [--healthy] [--runup] [--repeats N]
 """
 
@@ -142,6 +144,10 @@ def main() -> None:
     sims = {s: Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0, pit=pit,
                                            time_step_s=args.dt, solver=s,
                                            speed_profile=profile)) for s in solvers}
+    if args.runup:  # the same case at a constant speed, timed in the same alternation
+        sims['constant'] = Simulation(SimulationConfig(load_stage=7, pinion_speed_hz=30.0,
+                                                       pit=pit, time_step_s=args.dt))
+        solvers = (*solvers, 'constant')
     walls: dict[str, list[float]] = {s: [] for s in solvers}
     cpus: dict[str, list[float]] = {s: [] for s in solvers}
     chunks: dict[str, list] = {s: [] for s in solvers}
@@ -165,6 +171,8 @@ def main() -> None:
         'simulated_s': steps * dt,
     }
     for s in solvers:
+        if s == 'constant':
+            continue
         best = min(walls[s])
         entry = {
             'wall_s_best': best, 'wall_s_all': walls[s], 'us_per_step': best / steps * 1e6,
@@ -182,6 +190,13 @@ def main() -> None:
     result['cpu_real_time_factor'] = result['fast']['cpu_real_time_factor']
     result['cpu_speedup'] = (result['fast']['cpu_real_time_factor']
                              / result['reference']['cpu_real_time_factor'])
+    if args.runup:
+        wall_constant = steps * dt / min(walls['constant'])
+        cpu_constant = steps * dt / min(cpus['constant'])
+        result['constant_real_time_factor'] = wall_constant
+        result['constant_cpu_real_time_factor'] = cpu_constant
+        result['run_up_over_constant'] = result['real_time_factor'] / wall_constant
+        result['run_up_over_constant_cpu'] = result['cpu_real_time_factor'] / cpu_constant
     result.update(accuracy(chunks['fast'], chunks['reference'],
                            sims['fast'].mesh.geometry.teeth[0]))
     result['load_average_1min'] = os.getloadavg()[0]

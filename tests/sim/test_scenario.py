@@ -229,9 +229,14 @@ def test_config_is_the_rig_and_gear_config_the_gear_in_every_command(capsys):
         assert cli_main([*command, '--config', 'fzg_c']) == 2  # a gear file is not a rig
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f'gear-twin-sim {command[0]}: error: ')
+        assert "'fzg_c' is a packaged gear pair, not a rig" in err[0]
         assert cli_main([*command, '--gear-config', 'nope']) == 2
         err = capsys.readouterr().err.strip()
-        assert "'nope' is neither a packaged name" in err
+        # the names offered are those of the section's own kind (fzg_c.toml has [gear_pair])
+        assert "'nope' is neither a packaged name (fzg_a, fzg_c) nor" in err
+        assert cli_main([*command, '--config', 'nope']) == 2
+        err = capsys.readouterr().err.strip()
+        assert 'fzg_rig' in err and 'fzg_c' not in err
 
 
 # ---- twin_sim_node's parameters ----------------------------------------------------------

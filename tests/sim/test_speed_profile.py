@@ -143,6 +143,13 @@ def test_the_rigid_angle_is_the_integral_of_the_profile_and_its_inverse_the_time
     # mean acceleration across the breakpoint at 0.3 s: the change of speed over the interval
     assert motion.mean_accel(0.29, 0.31) == pytest.approx((omega(0.31) - omega(0.29)) / 0.02)
     assert motion.accel(1.4) == 0.0  # held after the last point
+    # the per-step form: angle and speed at the step ends, the change of speed over each step
+    ends = np.array([0.3, 0.31, 0.5, 0.91, 1.4])
+    angle, speed, accel = motion.steps(ends, 0.02)
+    assert np.allclose(angle, [quad(omega, 0.0, t, points=[0.3, 0.5, 0.9], limit=200)[0]
+                               for t in ends], rtol=1e-12, atol=1e-12)
+    assert np.allclose(speed, [omega(t) for t in ends], rtol=1e-12)
+    assert np.allclose(accel, [(omega(t) - omega(t - 0.02)) / 0.02 for t in ends], rtol=1e-9)
 
 
 def test_a_speed_override_replaces_the_profile_and_a_profile_the_speed():

@@ -12,6 +12,7 @@ first segment is extended (the quasi-static start looks one step back). Pure num
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,15 +40,37 @@ class RigidMotion:
         seg = np.diff(self.t)
         self.theta = np.concatenate([[0.0], np.cumsum(
             self.omega[:-1] * seg + 0.5 * self.alpha * seg * seg)])
+        #: the slope of each segment and 0 after the last point (indexed by segment)
+        self._slope = np.append(self.alpha, 0.0)
+        #: the breakpoint times and angles as lists, for the segment of an instant by bisection
+        self._points = {'t': self.t.tolist(), 'theta': self.theta.tolist()}
         self.initial_speed = float(self.omega[0])
         self.initial_accel = float(self.alpha[0])
 
-    def _segment(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _index(self, name: str, x: np.ndarray, increasing: bool = False) -> np.ndarray | int:
+        """The segment of each x between the breakpoints ``name`` ('t' or 'theta'), clipped.
+
+        A single int when every x lies in one segment (a chunk of steps inside one ramp, the
+        usual case): the per-step arithmetic then broadcasts scalars, with the same values,
+        instead of gathering per-step copies of them. ``increasing``: x is sorted, so its
+        first and last entries bound it.
+        """
+        points = self._points[name]
+        last = len(points) - 1
+        if x.size and x.ndim <= 1:
+            low, high = (x[0], x[-1]) if increasing and x.ndim == 1 else (x.min(), x.max())
+            lo = min(max(bisect_right(points, float(low)) - 1, 0), last)
+            hi = min(max(bisect_right(points, float(high)) - 1, 0), last)
+            if lo == hi:
+                return lo
+        breaks = self.t if name == 't' else self.theta
+        return np.clip(np.searchsorted(breaks, x, side='right') - 1, 0, last)
+
+    def _segment(self, t: np.ndarray, increasing: bool = False,
+                 ) -> tuple[np.ndarray | int, np.ndarray, np.ndarray]:
         """Segment index, time into it and its acceleration (0 after the last point)."""
-        k = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, self.t.size - 1)
-        alpha = np.where(k < self.alpha.size, self.alpha[np.minimum(k, self.alpha.size - 1)],
-                         0.0)
-        return k, t - self.t[k], alpha
+        k = self._index('t', t, increasing)
+        return k, t - self.t[k], self._slope[k]
 
     def angle(self, t_s: np.ndarray | float) -> np.ndarray:
         """theta_r(t) (rad), exact for the piecewise linear speed."""
@@ -71,14 +94,27 @@ class RigidMotion:
         t1 = np.asarray(t1_s, dtype=float)
         return (self.speed(t1) - self.speed(t0)) / (t1 - t0)
 
+    def steps(self, t_s: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`angle` and `speed` at the step ends t, and `mean_accel` over each step [t - dt, t].
+
+        The same expressions as those three, with one segment search per instant set (the
+        twin's per-chunk cost at a varying speed). t must increase.
+        """
+        t = np.asarray(t_s, dtype=float)
+        k, tau, alpha = self._segment(t, increasing=True)
+        angle = self.theta[k] + self.omega[k] * tau + 0.5 * alpha * tau * tau
+        speed = self.omega[k] + alpha * tau
+        t0 = t - dt_s
+        k0, tau0, alpha0 = self._segment(t0, increasing=True)
+        return angle, speed, (speed - (self.omega[k0] + alpha0 * tau0)) / (t - t0)
+
     def time_of_angle(self, angle_rad: np.ndarray | float) -> np.ndarray:
         """t(theta_r), the inverse of `angle` (the speed stays > 0, so it is monotonic)."""
         theta = np.asarray(angle_rad, dtype=float)
-        k = np.clip(np.searchsorted(self.theta, theta, side='right') - 1, 0, self.t.size - 1)
+        k = self._index('theta', theta)
         d = theta - self.theta[k]
         w = self.omega[k]
-        alpha = np.where(k < self.alpha.size, self.alpha[np.minimum(k, self.alpha.size - 1)],
-                         0.0)
+        alpha = self._slope[k]
         # tau from d = w tau + alpha tau^2 / 2, in the form without cancellation
         root = np.sqrt(np.maximum(w * w + 2.0 * alpha * d, 0.0))
         return self.t[k] + 2.0 * d / (w + root)

@@ -477,13 +477,17 @@ def _file_spec(section: str, value: Any, base_dir: Path | None) -> str:
     """A packaged name as it is, a path made absolute against ``base_dir`` (the file's folder)."""
     if not isinstance(value, str) or not value:
         raise _error(section, 'file', f'must be a packaged name or a path, got {value!r}')
+    names = ', '.join(packaged_names(section))
     if is_packaged(value):
+        if value not in packaged_names(section):
+            other = 'rig' if section == 'gear_pair' else 'gear pair'
+            raise _error(section, 'file', f'{value!r} is a packaged {other}, not a '
+                         f'{section.replace("_", " ")} (packaged: {names})')
         return value
     path = Path(value).expanduser()
     if base_dir is not None and not path.is_absolute():
         path = base_dir / path
     if not path.is_file():
-        names = ', '.join(packaged_names())
         raise _error(section, 'file', f'{value!r} is neither a packaged name ({names}) nor '
                      f'an existing file')
     return str(path)
@@ -491,11 +495,23 @@ def _file_spec(section: str, value: Any, base_dir: Path | None) -> str:
 
 # ---- packaged files ------------------------------------------------------------------------
 
-def packaged_names() -> tuple[str, ...]:
-    """Names of the packaged gear and rig files (data/*.toml without the suffix)."""
+def packaged_names(section: str | None = None) -> tuple[str, ...]:
+    """Names of the packaged files (data/*.toml without the suffix): gear pairs and rigs.
+
+    Args:
+        section: 'gear_pair' (the files with a [gear_pair] table), 'rig' (the others), or
+            None for both.
+    """
     data = resources.files('gear_twin_sim').joinpath('data')
-    return tuple(sorted(p.name[:-5] for p in data.iterdir()
-                        if p.name.endswith('.toml') and not p.name.startswith('pit_')))
+    names = []
+    for p in data.iterdir():
+        if not p.name.endswith('.toml') or p.name.startswith('pit_'):
+            continue
+        if section is not None and \
+                ('gear_pair' in tomllib.loads(p.read_text())) != (section == 'gear_pair'):
+            continue
+        names.append(p.name[:-5])
+    return tuple(sorted(names))
 
 
 def is_packaged(name: str) -> bool:
@@ -768,7 +784,7 @@ def scenario_to_toml(scenario: Scenario, comments: bool = True) -> str:
     for section in ('gear_pair', 'rig'):
         lines.append('')
         if comments:
-            lines.append(f'# a packaged name ({", ".join(packaged_names())}) or a path')
+            lines.append(f'# a packaged name ({", ".join(packaged_names(section))}) or a path')
         _toml_table(lines, f'[{section}]', data[section])
     for wheel in WHEELS:
         lines.append('')

@@ -514,11 +514,9 @@ class Simulation:
             speeds: np.ndarray | float = self.omega
             accel = np.zeros(steps)
         else:
-            angles = motion.angle(time)
-            speeds = motion.speed(time)
             # F_e2 per step: the exact mean acceleration over it (a breakpoint inside a step
             # gives the weighted mean of both slopes, the step's true change of speed)
-            accel = motion.mean_accel(time - self.dt_s, time)
+            angles, speeds, accel = motion.steps(time, self.dt_s)
         if self.fast is not None:
             return self._run_fast(steps, time, start, angles, speeds, accel)
         if motion.constant:
@@ -561,9 +559,8 @@ class Simulation:
             speed_array = np.full(n, self.omega)
             accel = np.zeros(n)
         else:
-            angles = motion.angle(time)
-            speed_array = speeds = motion.speed(time)
-            accel = motion.mean_accel(time - self.dt_s, time)
+            angles, speeds, accel = motion.steps(time, self.dt_s)
+            speed_array = speeds
         out = np.empty((n, nm.N_OUT))
         for i in range(0, n, CHUNK_STEPS):
             j = min(i + CHUNK_STEPS, n)

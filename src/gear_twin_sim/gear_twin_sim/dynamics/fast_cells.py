@@ -306,9 +306,17 @@ class CellGroups:
         width = self.mesh.max_cells
         out = self._buffer
         if out is None or out.start.shape[0] < positions + 1:
-            # intact positions have at most max_lines groups and no irregular cells
-            out = GroupHistory.empty(positions, positions * self.mesh.max_lines + width,
-                                     4 * width)
+            # intact positions have at most max_lines groups and no irregular cells; the
+            # number of events per call grows with the speed in a run-up, so room for a
+            # quarter more positions, and capacities that earlier calls grew are kept (not
+            # one reallocation and a failed fill per call)
+            room = positions + positions // 4 + 64
+            groups = room * self.mesh.max_lines + width
+            cells = 4 * width
+            if out is not None:
+                groups = max(groups, out.floats.shape[0])
+                cells = max(cells, out.cell_z.shape[0])
+            out = GroupHistory.empty(room, groups, cells)
         while True:
             h = GroupHistory(out.start[:positions + 1], out.floats, out.ints,
                              out.n_cells[:positions], out.cell_z, out.cell_length)

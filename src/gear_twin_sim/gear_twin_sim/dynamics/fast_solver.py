@@ -31,11 +31,13 @@ GYRO_ZERO = 1e-9
 #: update can take (pseudo-modal damping is diagonal there to rounding).
 DAMPING_OFF_DIAGONAL = 1e-9
 #: The gyroscopic force couples only the modes up to this natural frequency (Hz; every mode
-#: is kept). Its coupling of a pair of modes scales with Omega1 / omega: on a 10 -> 50 Hz
-#: run-up of the default rig, dropping it above 6 kHz moves the TE by 1.1e-6 of its p-p
-#: (above 10 kHz: 3.8e-7), and it cuts the coupled block from 12 x 18 to 6 x 10 modes
+#: is kept). Its coupling of a pair of modes scales with Omega1 / omega: on a 1 s run-up
+#: 10 -> 50 Hz of the default rig, the TE moves by an RMS of 5.0e-6 of its p-p with the cut
+#: at 3 kHz against the force on every mode (1.1e-6 at 6 kHz; 4.0e-5 without the term), and
+#: the coupled block is 4 x 6 modes instead of 12 x 18 (6 x 10 at 6 kHz): the first bending
+#: pairs of both shafts (1.55-2.46 kHz) and the modes they couple with below 3 kHz
 #: (docs/performance.md).
-GYRO_MAX_HZ = 6000.0
+GYRO_MAX_HZ = 3000.0
 
 
 def gyroscopic_split(gq: np.ndarray, coupled: np.ndarray) -> tuple[
@@ -98,8 +100,9 @@ def contact_instants(
     step, angle, fraction = event_instants(mesh, start_angle_rad, angles_rad)
     if time_of_angle is not None and step.size:
         ends_t = np.asarray(times_s, dtype=float)
-        starts_t = np.concatenate([[start_time_s], ends_t[:-1]])
-        fraction = (time_of_angle(angle) - starts_t[step]) / (ends_t[step] - starts_t[step])
+        end = ends_t[step]
+        begin = np.where(step > 0, ends_t[np.maximum(step - 1, 0)], start_time_s)
+        fraction = (time_of_angle(angle) - begin) / (end - begin)
     sub = np.clip(np.round(fraction * sub_steps), 1, sub_steps - 1).astype(np.int64)
     order = np.lexsort((sub, step))
     return step[order], sub[order], angle[order]

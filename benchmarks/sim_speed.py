@@ -19,6 +19,7 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 
 import numpy as np
@@ -199,6 +200,10 @@ def main() -> None:
         result['run_up_over_constant_cpu'] = result['cpu_real_time_factor'] / cpu_constant
     result.update(accuracy(chunks['fast'], chunks['reference'],
                            sims['fast'].mesh.geometry.teeth[0]))
+    if result['te_rms_difference'] == 0.0:
+        # two solvers agreeing to the last bit ran the same code: the budget says nothing
+        result['note'] = 'fast and reference TE identical: not two solvers'
+        print(f'sim_speed: warning: {result["note"]}', file=sys.stderr)
     result['load_average_1min'] = os.getloadavg()[0]
     print(json.dumps(result))
 

@@ -269,3 +269,17 @@ def test_three_free_parameters_give_no_sobol_warning(measured, capsys, recwarn):
                      '--iterations', '0', '--out', str(out)]) == 0
     assert not [w for w in recwarn if 'Sobol' in str(w.message)]
     assert 'Sobol' not in capsys.readouterr().err
+
+
+def test_the_default_output_never_overwrites_an_earlier_calibration(tmp_path, monkeypatch):
+    from gear_twin_validation.calibrate_commands import DEFAULT_OUT, default_out
+
+    monkeypatch.chdir(tmp_path)
+    assert default_out() == DEFAULT_OUT  # nothing there yet
+    first = tmp_path / DEFAULT_OUT
+    first.parent.mkdir(parents=True)
+    first.write_text('# an earlier calibration\n')
+    assert default_out() == str(Path(DEFAULT_OUT).with_name('rig-2.toml'))
+    (first.parent / 'rig-2.toml').write_text('# and another\n')
+    assert default_out() == str(Path(DEFAULT_OUT).with_name('rig-3.toml'))
+    assert first.read_text() == '# an earlier calibration\n'

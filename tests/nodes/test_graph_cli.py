@@ -1,4 +1,5 @@
-"""`gear-twin-sim graph`: bad --duration and --set refused before anything starts, a node that
+"""`gear-twin-sim graph`: bad --duration and --set (a node or parameter it lacks, a value the
+twin cannot start with) refused before anything starts, a node that
 dies is named with its exit code, a twin that finishes its duration ends the graph normally,
 and the launch file gives the same record-mode waits as the command."""
 
@@ -65,6 +66,37 @@ def test_an_override_of_an_unknown_parameter_names_the_node_parameters(capsys) -
     line = _one_line_error(capsys, '--set', 'twin_sim.speed:=40')
     assert "twin_sim has no parameter 'speed'" in line
     assert 'speed_hz' in line and 'load_stage' in line and 'pit' in line
+
+
+@pytest.mark.parametrize(('setting', 'reason'), [
+    ('twin_sim.pit:=bogus', "pit must be 'none', 'paper' or an existing TOML file"),
+    ('twin_sim.load_stage:=99', 'load stage must be one of 4..10, got 99'),
+    ('twin_sim.load_stage:=abc', "twin_sim.load_stage must be an integer, got 'abc'"),
+    ('twin_sim.speed_profile:=0:10,0:20', 'speed_profile times must increase strictly'),
+    ('twin_sim.speed_hz:=0.1', 'must be in 0.5..100 Hz, got 0.1'),
+    ('twin_sim.rig_file:=fzg_c', "'fzg_c' is a packaged gear pair, not a rig"),
+    ('twin_sim.encoder_imperfections:={"jitter": 1}', "unknown encoder imperfection keys"),
+])
+def test_a_twin_value_it_cannot_start_with_is_refused_before_any_node_starts(
+        capsys, setting, reason) -> None:
+    # without the check the other nodes start, and a short --duration may stop the graph
+    # before the twin has even failed: the graph then reads as a clean run
+    line = _one_line_error(capsys, '--duration', '30', '--set', setting)
+    assert 'twin_sim would not start: ' in line and reason in line
+
+
+def test_the_twin_check_takes_the_parameter_file_and_the_overrides_as_the_node(tmp_path) -> None:
+    from gear_twin_bringup.graph import default_params_file
+    from gear_twin_bringup.twin_check import check_twin_start, twin_start_values
+
+    check_twin_start(default_params_file(), {})  # the shipped file starts
+    values = twin_start_values(default_params_file(), {'speed_hz': '12.5', 'seed': 3})
+    assert values['speed_hz'] == 12.5 and values['seed'] == 3 and values['pit'] == 'paper'
+    params = tmp_path / 'p.yaml'
+    params.write_text("twin_sim:\n  ros__parameters:\n    pit: nowhere.toml\n")
+    with pytest.raises(ValueError, match="twin_sim would not start: pit must be"):
+        check_twin_start(params, {})
+    check_twin_start(params, {'pit': 'none'})  # the command line wins
 
 
 def test_the_parameters_read_from_the_sources_are_the_ones_the_nodes_declare(tmp_path) -> None:

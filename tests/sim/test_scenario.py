@@ -247,7 +247,7 @@ NODE_DEFAULTS = {'scenario_file': '', 'gear_file': '', 'rig_file': '', 'load_sta
 
 
 def test_node_parameters_override_a_scenario_file_only_when_given(tmp_path):
-    from gear_twin_sim.node import simulation_config
+    from gear_twin_sim.node_parameters import simulation_config
 
     path = tmp_path / 's.toml'
     path.write_text('[operating_point]\npinion_speed_hz = 40.0\nload_stage = 9\n')

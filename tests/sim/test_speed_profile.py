@@ -100,7 +100,7 @@ def test_the_text_form():
 
 
 def test_the_node_parameter_is_checked_like_the_others():
-    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+    from gear_twin_sim.node_parameters import OVERRIDE_DEFAULTS, simulation_config
 
     values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'speed_profile': '0:20,2:40'}
     op = simulation_config(values).scenario.operating_point
@@ -175,7 +175,7 @@ def test_twin_sim_node_refuses_a_bad_profile_at_start_up_in_one_line(ros_env):
 
 def test_the_node_solver_parameter_reaches_the_simulation_and_is_checked():
     from gear_twin_sim.dynamics.errors import ModelError
-    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+    from gear_twin_sim.node_parameters import OVERRIDE_DEFAULTS, simulation_config
 
     values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'speed_profile': '0:20,2:40'}
     assert simulation_config(values).solver == 'fast'
@@ -244,7 +244,7 @@ def test_twin_sim_node_refuses_a_coast_down_below_what_its_encoders_follow_at_th
 
 
 def test_the_lowest_speed_the_node_takes_scales_with_the_load():
-    from gear_twin_sim.node import OVERRIDE_DEFAULTS, simulation_config
+    from gear_twin_sim.node_parameters import OVERRIDE_DEFAULTS, simulation_config
 
     values = {'scenario_file': '', **OVERRIDE_DEFAULTS, 'pit': 'none'}
     with pytest.raises(ScenarioError, match='speed_hz 1 Hz is below'):

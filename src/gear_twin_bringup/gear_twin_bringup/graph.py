@@ -84,8 +84,8 @@ def declared_defaults(node: GraphNode) -> dict[str, object]:
     """The parameters ``node`` declares with their defaults, read from its module's source.
 
     A default is a literal, an f-string (a str), a list display or comprehension (a list), or
-    ``NAME[key]`` of a module-level dict literal (also through a local alias ``d = NAME``);
-    anything else is ``UNKNOWN_DEFAULT``.
+    ``NAME[key]`` of a module-level dict literal, the module's own or one it imports by name
+    (also through a local alias ``d = NAME``); anything else is ``UNKNOWN_DEFAULT``.
     """
     spec = importlib.util.find_spec(node.module)
     if spec is None or spec.origin is None:
@@ -108,9 +108,23 @@ def declared_defaults(node: GraphNode) -> dict[str, object]:
     return out
 
 
-def _dict_literals(tree: ast.Module) -> dict[str, dict[object, object]]:
-    """Module-level ``NAME = {...}`` literals, and the names aliased to them (``d = NAME``)."""
+def _dict_literals(tree: ast.Module, imports: bool = True) -> dict[str, dict[object, object]]:
+    """Module-level ``NAME = {...}`` literals, and the names aliased to them (``d = NAME``).
+
+    With ``imports``, also the literals a ``from package.module import NAME`` brings in (read
+    from that module's source, one level deep).
+    """
     tables: dict[str, dict[object, object]] = {}
+    for stmt in tree.body if imports else ():
+        if isinstance(stmt, ast.ImportFrom) and stmt.module and not stmt.level:
+            spec = importlib.util.find_spec(stmt.module)
+            if spec is None or not (spec.origin or '').endswith('.py'):
+                continue
+            source = _dict_literals(ast.parse(Path(spec.origin).read_text(), spec.origin),
+                                    imports=False)
+            for alias in stmt.names:
+                if alias.name in source:
+                    tables[alias.asname or alias.name] = source[alias.name]
     for stmt in tree.body:
         target = (stmt.targets[0] if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
                   else stmt.target if isinstance(stmt, ast.AnnAssign) else None)
@@ -205,6 +219,11 @@ def resolve_executable(node: GraphNode) -> Path:
 _SINGLE_QUOTED = re.compile(r"'(?:[^']|'')*'", re.DOTALL)
 
 
+def is_single_quoted(text: str) -> bool:
+    """True when ``text`` is one single-quoted YAML scalar (``'...'``, quotes doubled)."""
+    return _SINGLE_QUOTED.fullmatch(text) is not None
+
+
 def parameter_text(value: object, default: object = UNKNOWN_DEFAULT) -> str:
     """A parameter value as ``-p key:=VALUE`` text (YAML: booleans are true/false).
 
@@ -217,7 +236,7 @@ def parameter_text(value: object, default: object = UNKNOWN_DEFAULT) -> str:
         return 'true' if value else 'false'
     if isinstance(default, str):
         text = str(value)
-        if _SINGLE_QUOTED.fullmatch(text):
+        if is_single_quoted(text):
             return text
         return "'" + text.replace("'", "''") + "'"
     return str(value)

@@ -26,6 +26,7 @@ from gear_twin_bringup.graph import (
     record_overrides,
 )
 from gear_twin_bringup.launcher import GraphRun, StopSignals, describe_exit
+from gear_twin_bringup.twin_check import check_twin_start
 
 
 def _overrides(items: list[str]) -> dict[str, dict[str, str]]:
@@ -66,7 +67,9 @@ def _graph(args: argparse.Namespace) -> int:
         if args.record else {}
     for node, params in user.items():  # the command line wins
         overrides.setdefault(node, {}).update(params)
-    run = GraphRun(nodes, args.params or default_params_file(), args.namespace, overrides,
+    params_file = args.params or default_params_file()
+    check_twin_start(params_file, overrides.get(SIM.name, {}))
+    run = GraphRun(nodes, params_file, args.namespace, overrides,
                    log_dir=args.log_dir)
     with StopSignals() as stop:
         try:

@@ -59,7 +59,6 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
@@ -67,9 +66,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from gear_msgs_py import codecs, topics
-from gear_msgs_py.errors import ConfigError
 from gear_msgs_py.messages import DiagnosticStatusData
-from gear_msgs_py.rig_config import LOAD_STAGE_RANGE, PINION_SPEED_RANGE_HZ, parse_speed_profile
+from gear_msgs_py.rig_config import LOAD_STAGE_RANGE, PINION_SPEED_RANGE_HZ
 from gear_msgs_py.ros_interop import (
     RecentEvents,
     SubscriberGate,
@@ -78,27 +76,25 @@ from gear_msgs_py.ros_interop import (
     raw_publisher,
     run_node,
 )
-from gear_twin_sim.dynamics.errors import ModelError, SolverError
-from gear_twin_sim.encoder_imperfections import imperfections_from_json
+from gear_twin_sim.dynamics.errors import SolverError
 from gear_twin_sim.errors import GearTwinSimError
+from gear_twin_sim.node_parameters import (
+    OVERRIDE_DEFAULTS,
+    SCENARIO_PARAMETERS,
+    SOLVER_DEFAULTS,
+    given_at_start,
+    new_twin,
+)
 from gear_twin_sim.numba_cache import prepare_kernels
 from gear_twin_sim.scenario import (
     MAX_SEED,
     MAX_TORQUE_NM,
-    ScenarioError,
-    default_scenario,
-    load_scenario,
-    with_overrides,
 )
 from gear_twin_sim.simulation import (
     MAX_DURATION_S,
-    SOLVERS,
     Simulation,
-    SimulationConfig,
     scenario_name,
 )
-from gear_twin_sim.simulation import simulation_config as config_of_scenario
-from gear_twin_sim.validation import check_lowest_speed
 
 STATUS_NAME = 'gear_twin/twin_sim'
 OK, WARN, ERROR = DiagnosticStatusData.OK, DiagnosticStatusData.WARN, DiagnosticStatusData.ERROR
@@ -108,83 +104,6 @@ FAST_TICK_S = 0.05
 STATUS_PERIOD_S = 1.0
 #: Longest wait, per publisher, for the subscribers' acknowledgements before the node exits, s.
 ACK_TIMEOUT_S = 10.0
-#: Parameters that override the scenario (file or default) when given, with their defaults
-#: (which are the default scenario's values).
-OVERRIDE_DEFAULTS: dict[str, object] = {
-    'gear_file': '', 'rig_file': '', 'load_stage': 7, 'pinion_torque_nm': 0.0, 'speed_hz': 30.0,
-    'pit': 'paper', 'encoder_imperfections': '', 'seed': 0, 'speed_profile': ''}
-OVERRIDE_PARAMETERS = tuple(OVERRIDE_DEFAULTS)
-#: Parameters of the simulation that are not part of the scenario (always applied).
-SOLVER_DEFAULTS: dict[str, object] = {'solver': 'fast'}
-SCENARIO_PARAMETERS = ('scenario_file', *OVERRIDE_PARAMETERS, *SOLVER_DEFAULTS)
-
-
-def new_twin(values: dict[str, object], given: set[str] | None = None) -> Simulation:
-    """Build the twin of these node parameter values (everything checked: files, values, model).
-
-    Args:
-        values: every scenario parameter's value.
-        given: the override parameters that were given (None: all of them).
-
-    Raises:
-        ValueError: a value the simulator cannot take (its message says which and why).
-    """
-    return Simulation(simulation_config(values, given))
-
-
-def simulation_config(values: dict[str, object], given: set[str] | None = None
-                      ) -> SimulationConfig:
-    """Build the simulation config from node parameter values.
-
-    The scenario file (or the default scenario) with the given override parameters applied.
-
-    Raises:
-        ValueError: a value the simulator cannot take (unknown pit file, bad JSON, ...).
-    """
-    path = str(values.get('scenario_file', ''))
-    base = load_scenario(path) if path else default_scenario()
-    given = set(OVERRIDE_PARAMETERS) if given is None or not path else set(given)
-    changes: dict[str, object] = {}
-    if 'pit' in given:
-        pit = str(values['pit'])
-        if pit not in ('none', 'paper') and not Path(pit).is_file():
-            raise ValueError(f"pit must be 'none', 'paper' or an existing TOML file, got "
-                             f'{pit!r}')
-        changes['pit'] = pit
-    if 'encoder_imperfections' in given:
-        changes['encoder_imperfections'] = imperfections_from_json(
-            str(values['encoder_imperfections']))
-    torque = float(values['pinion_torque_nm'])
-    if 'pinion_torque_nm' in given and torque > 0:
-        changes['pinion_torque_nm'] = torque
-    elif 'load_stage' in given or 'pinion_torque_nm' in given:
-        changes['load_stage'] = int(values['load_stage'])
-    if 'speed_hz' in given:
-        changes['pinion_speed_hz'] = float(values['speed_hz'])
-    if 'speed_profile' in given:
-        try:
-            profile = parse_speed_profile(str(values.get('speed_profile', '')),
-                                          'speed_profile')
-        except ConfigError as exc:
-            raise ScenarioError(str(exc)) from None
-        if profile or 'speed_hz' not in given:
-            changes['speed_profile'] = profile
-    if 'seed' in given:
-        changes['seed'] = int(values['seed'])
-    for name, key in (('gear_file', 'gear_pair_file'), ('rig_file', 'rig_file')):
-        if name in given and str(values[name]):
-            changes[key] = str(values[name])
-    solver = str(values.get('solver', SOLVER_DEFAULTS['solver']))
-    if solver not in SOLVERS:
-        raise ModelError(f'solver must be one of {", ".join(SOLVERS)}, got {solver!r}')
-    scenario = with_overrides(base, **changes)
-    op = scenario.operating_point
-    lowest = min((f for _, f in op.speed_profile), default=op.pinion_speed_hz)
-    check_lowest_speed(lowest, op.torque_nm(), 'the lowest pinion speed' if op.speed_profile
-                       else 'speed_hz')
-    return config_of_scenario(scenario, solver=solver)
-
-
 class TwinSimNode(Node):
     """Advance the twin in batches and publish config, edges and ground truth."""
 
@@ -246,8 +165,7 @@ class TwinSimNode(Node):
         self.events = RecentEvents()
         self.next_twin: Simulation | None = None  # built by a set_parameters, run from next tick
         #: override parameters given (start-up: not at their default; then every set one)
-        self.given = {n for n in OVERRIDE_PARAMETERS
-                      if self.get_parameter(n).value != OVERRIDE_DEFAULTS[n]}
+        self.given = given_at_start(self._scenario_values())
         self.activate(new_twin(self._scenario_values(), self.given))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.timer = self.create_timer(self.batch_s, self.step)

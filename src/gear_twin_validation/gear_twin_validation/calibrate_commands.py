@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 DEFAULT_OUT = 'out/calibration/rig.toml'
@@ -33,8 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument('--config', metavar='RIG',
                    help='rig to start from: packaged name (fzg_rig) or TOML path')
     p.add_argument('--gear-config', metavar='GEAR', help='gear pair: packaged name or path')
-    p.add_argument('--out', default=DEFAULT_OUT, metavar='RIG.toml',
-                   help=f'calibrated rig file to write (default {DEFAULT_OUT})')
+    p.add_argument('--out', metavar='RIG.toml',
+                   help=f'calibrated rig file to write (overwritten if it exists; default '
+                        f'{DEFAULT_OUT}, or rig-2.toml, rig-3.toml, ... beside it when that '
+                        f'exists: an earlier calibration is never overwritten unasked)')
     p.add_argument('--iterations', type=int, default=2,
                    help='time-domain correction passes (0: surrogate only; default 2)')
     p.add_argument('--scheduler', metavar='tcp://host:port',
@@ -43,6 +46,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help='use bags diagnosed "fault" or inconsistent with their config')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=run_calibrate)
+
+
+def default_out(path: str = DEFAULT_OUT) -> str:
+    """``path`` if it does not exist, else the first free name-N.suffix beside it (N >= 2)."""
+    first = Path(path)
+    candidate, n = first, 1
+    while candidate.exists():
+        n += 1
+        candidate = first.with_name(f'{first.stem}-{n}{first.suffix}')
+    return str(candidate)
 
 
 def _files(args: argparse.Namespace) -> tuple[str | None, str | None]:
@@ -98,7 +111,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         free = [parse_free(text) for text in args.free]
         rig, gear = _files(args)
         mapper = dask_mapper(args.scheduler) if args.scheduler else local_mapper
-        report = calibrate(args.bags, free, rig, gear, args.out, force=args.force,
+        report = calibrate(args.bags, free, rig, gear, args.out or default_out(),
+                           force=args.force,
                            iterations=args.iterations, mapper=mapper,
                            progress=lambda line: print(line, file=sys.stderr))
     except CalibrationError as exc:

@@ -138,3 +138,31 @@ def test_a_healthy_runup_is_the_baseline_of_the_same_runup_only(bags, capsys):
                                  speed_profile=())
     reason = baseline_mismatch(base.facts, base.pinion_rotation_hz, steady, base)
     assert reason is not None and 'a constant 30 Hz' in reason and 'speed_profile' in reason
+
+
+GEAR_PIT = '''[operating_point]
+load_stage = 7
+speed_profile = [[0, 10], [1, 50]]
+
+[[faults]]
+kind = "pit"
+wheel = "gear"
+tooth = 5
+name = "gear_dedendum"
+vertices_roll_axial_m = [[16.9e-3, -3.5e-3], [16.9e-3, 3.5e-3], [20.7e-3, 0.0]]
+max_depth_m = 380.0e-6
+bezier_control = [0.0, 1.0, 1.0, 0.0]
+'''
+
+
+def test_a_gear_pit_is_found_in_every_window_of_nine_revolutions(tmp_path, capsys):
+    # 9 pinion revolutions of 16/24 are 3 hunting periods: the gear-order lines are 6 native
+    # bins apart and their Blackman skirts (+-2 bins) cover 5 of every 6, so a noise floor taken
+    # over all bins sits at the sidebands' own level; the bins off the shaft-order lines are free
+    scenario = tmp_path / 'gear_pit.toml'
+    scenario.write_text(GEAR_PIT)
+    bag = tmp_path / 'gear_pit'
+    assert sim_cli.main(['simulate', '--scenario', str(scenario), '--duration', '1',
+                         '--out', str(bag), '--no-progress', '--json']) == 0
+    windows = analyze(capsys, str(bag), '--window-revs', '9')['windows']
+    assert [diagnosis(w) for w in windows] == [('fault', 'gear', 5)] * 3

@@ -331,15 +331,16 @@ def analyze_te(
     native = spectrum.native_amplitude
     mean_esd_abs = esd_mod.mean_esd_grid(native, revs, band, hunt)
     mean_esd = mean_esd_abs / normaliser**2 if normaliser > 0 else 0.0
-    esd_peaks = find_peaks(native, revs, band, hunt, margin, reference=reference)
+    teeth = (z1, facts.gear_teeth)
+    esd_peaks = find_peaks(native, revs, band, hunt, margin, reference=reference, teeth=teeth)
     mean_esd_peaks = esd_mod.mean_esd_of_peaks(esd_peaks, normaliser)
 
     search = native if baseline is None else _excess_amplitude(spectrum, baseline)
     sidebands = sideband_table(search, revs, z1, hunt, normaliser, f_r1, margin=margin,
-                               reference=reference)
+                               reference=reference, gear_teeth=facts.gear_teeth)
     search_peaks = (
         esd_peaks if baseline is None
-        else find_peaks(search, revs, band, hunt, margin, reference=reference)
+        else find_peaks(search, revs, band, hunt, margin, reference=reference, teeth=teeth)
     )
     alias_step = esd_mod.mesh_alias_step(
         z1, facts.gear_teeth, facts.pinion_pulses_per_rev, facts.gear_pulses_per_rev

@@ -7,8 +7,14 @@ where the noise floor is estimated from the spectrum itself: the median amplitud
 bins lying at least 3 native bins away from every hunting-period grid line. Synchronous lines
 (and their +-2-bin Blackman skirts) occupy only grid lines and their neighbours, so those bins
 hold non-synchronous content only: noise, transients, speed-unrelated components. When the
-record is too short to leave such bins (fewer than 6 hunting periods) the median of all band
-bins is used. The floor never drops below ``DYNAMIC_RANGE`` (2.5e-4, -72 dB) x the record's
+record is too short to leave such bins (fewer than 6 hunting periods), the bins at least 3
+native bins away from every pinion-order and gear-order line are taken instead (given the tooth
+counts): in a window of 3 hunting periods of 16/24 the gear-order lines are 6 bins apart and
+their skirts cover 5 of every 6 bins, so the median of all band bins rose to the level of a gear
+pit's sidebands and hid them (a gear pit read healthy in 9-revolution windows, fault in 12), while
+the hunting-only orders between them hold no shaft-synchronous line. Without tooth counts, or
+when no bin is that far from them, the median of all band bins is used. The floor never drops
+below ``DYNAMIC_RANGE`` (2.5e-4, -72 dB) x the record's
 spectrum maximum, so the threshold is at least 1e-3 of it (-60 dB): deterministic lines that
 weak are measurement artefacts, not tooth faults, and sit above any floor estimated off the
 grid. Measured: at a constant speed the 80 MHz timer quantisation of Eq. 6 puts lines on the
@@ -60,23 +66,33 @@ class Peaks:
         return Peaks(self.order[keep], self.amplitude[keep], self.noise_floor, self.threshold)
 
 
+def _off_lines(bins: np.ndarray, spacing: float) -> np.ndarray:
+    """Which bins lie at least SKIRT_BINS from every multiple of ``spacing`` (native bins)."""
+    return np.abs(bins - spacing * np.rint(bins / spacing)) >= SKIRT_BINS - 1e-9
+
+
 def noise_floor(
     native_amplitude: np.ndarray,
     record_revs: float,
     band_bins: tuple[int, int],
     hunting_revs: int,
     reference: float | None = None,
+    teeth: tuple[int, int] | None = None,
 ) -> float:
     """Median amplitude of the band's bins off the hunting-grid skirts (see module).
 
     ``reference`` is the spectrum maximum the dynamic-range floor refers to (default: the
     searched array's own maximum; pass the record's when searching its excess over a baseline).
+    ``teeth`` (z1, z2): in a record too short for bins off the grid, those off the pinion- and
+    gear-order lines.
     """
     low, high = band_bins
     bins = np.arange(low, high + 1)
-    spacing = record_revs / hunting_revs  # native bins between grid lines
-    distance = np.abs(bins - spacing * np.rint(bins / spacing))
-    quiet = bins[distance >= SKIRT_BINS - 1e-9]
+    quiet = bins[_off_lines(bins, record_revs / hunting_revs)]  # grid lines: R / H bins apart
+    if not quiet.size and teeth is not None:
+        # pinion orders every R bins, gear orders every R z1 / z2
+        quiet = bins[_off_lines(bins, record_revs)
+                     & _off_lines(bins, record_revs * teeth[0] / teeth[1])]
     chosen = quiet if quiet.size else bins
     floor = float(np.median(native_amplitude[chosen]))
     if reference is None:
@@ -91,6 +107,7 @@ def find_peaks(
     hunting_revs: int,
     margin: float = PEAK_MARGIN,
     reference: float | None = None,
+    teeth: tuple[int, int] | None = None,
 ) -> Peaks:
     """Apply the peak criterion (module docstring) to the native bins of one band.
 
@@ -101,6 +118,7 @@ def find_peaks(
         hunting_revs: H, pinion revolutions per hunting period.
         margin: threshold over the noise floor (linear amplitude ratio).
         reference: spectrum maximum for the dynamic-range floor (default: the array's own).
+        teeth: (z1, z2), for the noise floor of a record shorter than 6 hunting periods.
 
     Returns:
         The peaks, sorted by order.
@@ -119,7 +137,7 @@ def find_peaks(
             f'band {band_orders} orders is empty or outside the spectrum (1 / R .. {top:.3f} '
             'orders): lower the band or raise the sampling (pulses per revolution)'
         )
-    floor = noise_floor(a, record_revs, (low, high), hunting_revs, reference)
+    floor = noise_floor(a, record_revs, (low, high), hunting_revs, reference, teeth)
     threshold = margin * floor
     centre = a[low : high + 1]
     rises = centre > a[low - 1 : high]

@@ -72,18 +72,22 @@ def sideband_table(
     harmonic_count: int = 10,
     margin: float = PEAK_MARGIN,
     reference: float | None = None,
+    gear_teeth: int | None = None,
 ) -> dict[str, SidebandInterval]:
     """Sidebands of every interval "k-(k+1)", k = 1..harmonic_count - 1, one peak search each.
 
     ``normaliser`` (the record's spectrum maximum) normalises the energies; ``reference`` sets
-    the dynamic-range floor of the peak criterion (default: ``normaliser``).
+    the dynamic-range floor of the peak criterion (default: ``normaliser``); ``gear_teeth``
+    lets a record shorter than 6 hunting periods estimate its noise floor off the shaft-order
+    lines (peaks.noise_floor).
     """
+    teeth = None if gear_teeth is None else (pinion_teeth, gear_teeth)
     table = {}
     for k in range(1, harmonic_count):
         low, high = k * pinion_teeth, (k + 1) * pinion_teeth
         peaks = find_peaks(
             native_amplitude, record_revs, (low, high), hunting_revs, margin,
-            normaliser if reference is None else reference,
+            normaliser if reference is None else reference, teeth,
         )
         table[f'{k}-{k + 1}'] = sideband_interval(
             peaks, low, high, normaliser, pinion_rotation_hz

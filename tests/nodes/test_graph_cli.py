@@ -76,6 +76,7 @@ def test_an_override_of_an_unknown_parameter_names_the_node_parameters(capsys) -
     ('twin_sim.speed_hz:=0.1', 'must be in 0.5..100 Hz, got 0.1'),
     ('twin_sim.rig_file:=fzg_c', "'fzg_c' is a packaged gear pair, not a rig"),
     ('twin_sim.encoder_imperfections:={"jitter": 1}', "unknown encoder imperfection keys"),
+    ('twin_sim.speed_profile:=0:10,1e-6:50', 'the mesh could unload'),
 ])
 def test_a_twin_value_it_cannot_start_with_is_refused_before_any_node_starts(
         capsys, setting, reason) -> None:

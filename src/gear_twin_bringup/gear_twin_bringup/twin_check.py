@@ -3,8 +3,9 @@
 A value twin_sim cannot take (a pit that is neither 'none', 'paper' nor a file, a speed
 profile with time going backwards, a load stage out of range, a rig file that does not exist)
 would end the node at start-up, after the other nodes were started and possibly after a short
-``--duration`` stopped the graph first. The same check as the node's own
-(``gear_twin_sim.node_parameters``), on the values the node will start with (its declared
+``--duration`` stopped the graph first. The same checks as the node's own
+(``gear_twin_sim.node_parameters``, then the scenario's files, faults and speed-profile ramps
+read by ``scenario.resolve``), on the values the node will start with (its declared
 defaults, the parameter file's ``twin_sim`` section, the ``--set`` overrides), refuses such a
 graph before any process starts.
 """
@@ -25,6 +26,7 @@ from gear_twin_sim.node_parameters import (
     given_at_start,
     simulation_config,
 )
+from gear_twin_sim.scenario import resolve
 
 #: Declared defaults of the scenario parameters (scenario_file: '' as the node declares it).
 DEFAULTS: dict[str, object] = {'scenario_file': '', **OVERRIDE_DEFAULTS, **SOLVER_DEFAULTS}
@@ -76,6 +78,8 @@ def check_twin_start(params_file: Path | None, overrides: Mapping[str, object]) 
     """
     try:
         values = twin_start_values(params_file, overrides)
-        simulation_config(values, given_at_start(values))
+        config = simulation_config(values, given_at_start(values))
+        if config.scenario is not None:
+            resolve(config.scenario)  # files read, faults applied, the profile's ramps
     except (GearTwinSimError, ConfigError, ValueError, OSError, yaml.YAMLError) as exc:
         raise ValueError(f'{SIM.name} would not start: {exc}') from None

@@ -3,6 +3,7 @@ counts that were logged; malformed logs give an error naming the file and line."
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -73,3 +74,26 @@ def test_forward_wrap_limit_is_half_the_counter_range(bits):
         check_forward(np.array([7, 7], dtype=np.uint64), bits, frequency, 'f')
     with pytest.raises(ContractError, match='is 1 ticks before the count 0'):
         check_forward(np.array([0, top], dtype=np.uint64), bits, frequency, 'f')
+
+
+def test_a_measured_rig_description_needs_no_simulation_fields(logged, tmp_path):
+    # a rig on a test bench has no simulated scenario and no model: both may be left out, and
+    # the fields after them keep their line numbers in the error messages
+    run, tmp = logged
+    data = json.loads(run.config.to_json())
+    for key in ('scenario', 'model', 'schema', 'schema_version'):
+        del data[key]
+    rig = tmp_path / 'bench.json'
+    rig.write_text(json.dumps(data, indent=1))
+    out = tmp_path / 'bench'
+    import_log(rig, tmp / 'pinion.csv', tmp / 'gear.csv', out)
+    config = load_run(out).config
+    assert config.scenario.name == 'measured' and config.scenario.pits == ()
+    assert config.model == {} and config.gear_pair == run.config.gear_pair
+    data['timer']['counter_bits'] = 0
+    lines = json.dumps(data, indent=1).splitlines()
+    rig.write_text('\n'.join(lines))
+    with pytest.raises(ContractError) as err:
+        import_log(rig, tmp / 'pinion.csv', tmp / 'gear.csv', tmp_path / 'bad')
+    line = next(i for i, text in enumerate(lines, 1) if '"counter_bits"' in text)
+    assert f'line {line}' in str(err.value)

@@ -11,8 +11,11 @@ description. Accepted layouts, per channel file:
 
 The rig description is a rig config JSON (schema ``gear_twin/rig_config`` v1, see
 docs/topics.md), giving tooth counts, encoder pulses per revolution, timer frequency and counter
-width. Counts must lie below 2**counter_bits. The bag gets the config, latched, and the two edge
-streams in batches of ``batch_edges`` with log times from the counts themselves (unwrapped).
+width. What only a simulation has may be left out: ``scenario`` (default
+``{"name": "measured"}``: no simulated pits or imperfections), ``model`` (default ``{}``: no
+model description) and ``schema`` / ``schema_version`` (default this reader's). Counts must
+lie below 2**counter_bits. The bag gets the config, latched, and the two edge streams in
+batches of ``batch_edges`` with log times from the counts themselves (unwrapped).
 
 Counts must run forward. The counter wraps at 2**counter_bits, so each step between successive
 counts is taken modulo that range; a step of zero (two rising edges latched in one timer tick)
@@ -25,6 +28,7 @@ whole counter period could not be told from none at all.
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +38,7 @@ import numpy as np
 from gear_msgs_py.bag import BagWriter
 from gear_msgs_py.errors import ContractError
 from gear_msgs_py.messages import EdgeBatch
-from gear_msgs_py.rig_config import RigConfig
+from gear_msgs_py.rig_config import SCHEMA_NAME, SCHEMA_VERSION, RigConfig
 
 FORMATS = ('csv', 'u32')
 _COUNT = re.compile(r'[0-9]+', re.ASCII)
@@ -126,6 +130,32 @@ def check_forward(counts: np.ndarray, counter_bits: int, frequency_hz: float, wh
         f'counter is a step below half its range, {half / frequency_hz:.3g} s)')
 
 
+#: The rig-config fields a measured rig description may leave out, with what they become.
+MEASURED_DEFAULTS: dict[str, object] = {
+    'schema': SCHEMA_NAME, 'schema_version': SCHEMA_VERSION,
+    'scenario': {'name': 'measured'}, 'model': {}}
+
+
+def measured_rig_text(text: str) -> str:
+    """A rig description with the fields only a simulation has filled in where it lacks them.
+
+    The defaults are appended inside the JSON object, so every line of the text keeps its
+    number in the config's error messages; a text that is not a JSON object is left as it is
+    (the config parser names what is wrong with it).
+    """
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return text
+    if not isinstance(data, dict) or not data:
+        return text
+    missing = {k: v for k, v in MEASURED_DEFAULTS.items() if k not in data}
+    if not missing:
+        return text
+    end = text.rstrip().rfind('}')
+    return text[:end] + ', ' + json.dumps(missing)[1:-1] + text[end:]
+
+
 @dataclass(frozen=True)
 class ImportReport:
     """What an import wrote."""
@@ -150,7 +180,7 @@ def import_log(
             BagError (a ContractError) when the bag cannot be written.
     """
     try:
-        config = RigConfig.from_json(Path(rig_file).read_text(encoding='utf-8'))
+        config = RigConfig.from_json(measured_rig_text(Path(rig_file).read_text(encoding='utf-8')))
     except OSError as exc:
         raise ContractError(f'cannot read rig description {rig_file}: {exc}') from None
     except UnicodeDecodeError as exc:

@@ -19,6 +19,7 @@ from gear_twin_sim.calibration.parameters import apply_parameters, rig_toml
 from gear_twin_sim.cli import main as sim_main
 from gear_twin_sim.dynamics.errors import ModelError
 from gear_twin_sim.dynamics.rig_model import load_rig_model, rig_model_from_dict
+from gear_twin_sim.scenario import file_path
 
 TRUE_BEARING_SCALE = 0.5
 TRUE_DAMPING = 0.06
@@ -206,6 +207,21 @@ def test_bounds_outside_a_parameters_valid_range_are_refused_before_the_run(meas
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1, err  # refused when the options are read: no progress line
         assert free.split('=')[0] in err[0] and valid in err[0]
+
+
+def test_a_factor_interval_is_checked_against_the_start_rigs_own_value(measured, capsys):
+    # a start rig with [mesh] stiffness_scale = 2: a factor of 3 would write 6, beyond the
+    # 0.2..5 the rig file accepts, so 0.5:3 is refused and 0.5:2.5 (up to 5) would be taken
+    rig = measured['tmp'] / 'stiff.toml'
+    doc = tomllib.loads(Path(str(file_path('fzg_rig'))).read_text())
+    doc['mesh'] = {**doc.get('mesh', {}), 'stiffness_scale': 2.0}
+    rig.write_text(rig_toml(doc))
+    assert sim_main(['calibrate', str(measured['7_30']), '--config', str(rig), '--free',
+                     'mesh_stiffness_scale=0.5:3', '--iterations', '0', '--out',
+                     str(measured['tmp'] / 'never.toml')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'stiffness_scale = 2' in err[0] and '1..6' in err[0]
+    assert 'inside 0.1:2.5' in err[0]
 
 
 def test_a_parameter_the_features_do_not_change_is_not_identified(measured, capsys):

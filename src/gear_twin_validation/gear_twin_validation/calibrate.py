@@ -99,6 +99,32 @@ def parse_free(text: str) -> FreeParameter:
     return FreeParameter(name, lo, hi)
 
 
+#: A factor parameter with a bounded valid range, and the value the rig file already has of it
+#: (the factor multiplies it, so the product must stay inside the range).
+RIG_VALUE = {'mesh_stiffness_scale': lambda rig: float(rig.mesh_stiffness_scale)}
+
+
+def check_bounds_on_rig(free: list[FreeParameter], rig: object, rig_name: str) -> None:
+    """Refuse a factor interval that would take the start rig's value out of its valid range.
+
+    Raises:
+        CalibrationError: naming the rig's value and the widest interval it allows.
+    """
+    from gear_twin_sim.calibration.parameters import PARAMETERS
+
+    for p in free:
+        if p.name not in RIG_VALUE:
+            continue
+        base = RIG_VALUE[p.name](rig)
+        low, high = PARAMETERS[p.name].valid_range
+        if base * p.lo < low or base * p.hi > high:
+            raise CalibrationError(
+                f'--free {p.name}={p.lo:g}:{p.hi:g}: the rig {rig_name} already has '
+                f'{PARAMETERS[p.name].entries} = {base:g}, so the fitted value would span '
+                f'{base * p.lo:g}..{base * p.hi:g}, outside {low:g}..{high:g}: give an '
+                f'interval inside {low / base:g}:{high / base:g}')
+
+
 @dataclass
 class Item:
     """One scalar feature: where it comes from and its measured value."""
@@ -538,6 +564,7 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
             raise CalibrationError(f'bag {f.path} is of another gear pair ({describe_pair(g)}) '
                                    f'than the model {gear_name} ({describe_pair(pair)}): give '
                                    f'its pair with --gear-config (or --force)')
+    check_bounds_on_rig(free, rig, rig_name)
     mesh = MeshModel.from_config(gear_config)
     problem = Problem(features, rig.source, mesh, free)
     x0 = np.log([problem.nominal[p.name] for p in free])

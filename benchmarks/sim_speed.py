@@ -155,8 +155,10 @@ def main() -> None:
     steps = 0
     for s in solvers:
         chunks[s].append(sims[s].advance(0.002))  # load the numba cache
-    for _ in range(max(args.repeats, 1)):
-        for s in solvers:
+    for repeat in range(max(args.repeats, 1)):
+        # every other round in reverse order, so that no run always follows the same one
+        # (the one before leaves its data in the caches)
+        for s in solvers if repeat % 2 == 0 else solvers[::-1]:
             start, cpu_start = time.perf_counter(), time.process_time()
             chunk = sims[s].advance(args.chunk_s)
             walls[s].append(time.perf_counter() - start)

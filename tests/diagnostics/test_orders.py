@@ -114,6 +114,33 @@ def test_two_modes_are_two_resonances():
     assert found[1] == pytest.approx(2500.0, rel=0.015)
 
 
+def test_a_harmonic_lifted_by_its_neighbours_crossing_is_not_a_mode():
+    # The mesh's varying stiffness passes part of harmonic k's response on to k + 1: line k + 1
+    # carries eps (H(k Z1 f1) - 1) besides its own H((k + 1) Z1 f1), so its track peaks near
+    # where k crosses F0, at about (k + 1) / k F0. On a 5 -> 50 Hz ramp the lifted H6 and H7
+    # (1.2 and 1.17 F0, within the cluster tolerance) look like a mode at ~1.19 F0.
+    eps, f_start, rate, duration = 1.0, 5.0, 9.0, 5.0
+    revs = f_start * duration + 0.5 * rate * duration**2
+    u = np.arange(int(revs * N1)) / N1
+    t = 2.0 * u / (f_start + np.sqrt(f_start**2 + 2.0 * rate * u))
+    f1 = f_start + rate * t
+    own = sdof(np.outer(f1, K * Z1), F0, ZETA)
+    lifted = np.concatenate([np.zeros((f1.size, 1)), eps * (own[:, :-1] - 1.0)], axis=1)
+    lines = A_K * (own + lifted) * np.exp(1j * np.outer(2 * np.pi * u, K * Z1))
+    te = TeBatch(edge_index=np.arange(u.size, dtype=np.int64), time_s=t,
+                 te_rad=lines.real.sum(axis=1))
+    result = analyse(te)
+    # the lifted peaks are there, off F0 and near the speeds where harmonic k - 1 crosses F0
+    lifted_peaks = {p.harmonic for p in result.peaks
+                    if p.frequency_hz > 1.1 * F0 and p.harmonic in (6, 7)
+                    and abs(p.speed_hz * (p.harmonic - 1) * Z1 / F0 - 1.0) < 0.1}
+    assert lifted_peaks == {6, 7}
+    # but the only resonance is the mode, and a note says why the other is not one
+    assert len(result.resonances) == 1
+    assert result.resonances[0]['frequency_hz'] == pytest.approx(F0, rel=0.015)
+    assert any('not reported' in n and 'lifted' in n for n in result.notes)
+
+
 def test_a_flat_response_in_noise_has_no_resonance():
     result = analyse(ramp_run(10.0, 50.0, 5.0, lambda f: np.ones_like(f), noise_rad=2e-6))
     assert result.resonances == [] and result.peaks == []

@@ -291,7 +291,7 @@ def order_analysis(
     noise = np.median(spectra[:, window_revs:], axis=1) * rb_um
     notes: list[str] = []
     peaks = _all_track_peaks(centre, speed, amplitude, noise, harmonics, facts, window_revs, notes)
-    resonances = _resonances(peaks)
+    resonances = _without_shadows(_resonances(peaks), notes)
     modes = _model_modes(config)
     _add_nearest_mode(resonances, modes)
     if peaks and not resonances:
@@ -485,6 +485,50 @@ def _resonances(peaks: Sequence[TrackPeak]) -> list[dict[str, Any]]:
             'peaks': [p.to_dict() for p in cluster],
         })
     return out
+
+
+def _shadowed_by(resonance: Mapping[str, Any], other: Mapping[str, Any]) -> bool:
+    """True when each peak of ``resonance`` is at the speed of another harmonic's in ``other``.
+
+    The same speed: within the narrower of the two peaks' half-power half-widths (zeta times
+    the speed: the response of the crossing harmonic and of the one it lifts spread over the
+    same speeds, their maxima a little apart where both add), and at least CLUSTER_TOLERANCE.
+    """
+    def near(p: Mapping[str, Any], q: Mapping[str, Any]) -> bool:
+        width = max(CLUSTER_TOLERANCE, min(p['damping_ratio'], q['damping_ratio']))
+        return p['harmonic'] != q['harmonic'] and \
+            abs(p['speed_hz'] - q['speed_hz']) <= width * q['speed_hz']
+
+    return all(any(near(p, q) for q in other['peaks']) for p in resonance['peaks'])
+
+
+def _without_shadows(resonances: list[dict[str, Any]], notes: list[str]
+                     ) -> list[dict[str, Any]]:
+    """Drop a resonance every peak of which is at a speed where a stronger one peaks.
+
+    While harmonic k crosses a resonance, the mesh's varying stiffness passes part of that
+    response on to harmonic k + 1, whose track then peaks at the same speed, at
+    (k + 1) / k times the resonance frequency. Two such lifted harmonics (H8 and H10 beside the
+    H7 and H9 crossings of a 2.43 kHz mode: 2.76 and 2.69 kHz) fall within the cluster
+    tolerance and look like a mode of their own. A resonance is kept only if at least one of
+    its peaks lies at a speed where no resonance with more harmonics (or as many, stronger)
+    peaks; otherwise a note names both.
+    """
+    ranked = sorted(resonances, key=lambda r: (-len(r['harmonics']), -r['strength']))
+    kept: list[dict[str, Any]] = []
+    for resonance in ranked:
+        other = next((k for k in kept if _shadowed_by(resonance, k)), None)
+        if other is None:
+            kept.append(resonance)
+            continue
+        mine = ', '.join(f'H{h}' for h in resonance['harmonics'])
+        theirs = ', '.join(f'H{h}' for h in other['harmonics'])
+        notes.append(
+            f'{resonance["frequency_hz"]:.0f} Hz ({mine}) not reported: each of its peaks is '
+            f'at the pinion speed of a peak of the {other["frequency_hz"]:.0f} Hz resonance '
+            f'({theirs}), i.e. a harmonic lifted by that resonance through the mesh, not a '
+            'mode of its own')
+    return sorted(kept, key=lambda r: r['frequency_hz'])
 
 
 def _disagreement(cluster: Sequence[TrackPeak], sharp: np.ndarray, spread: float) -> str:

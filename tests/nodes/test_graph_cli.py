@@ -77,12 +77,15 @@ def test_an_override_of_an_unknown_parameter_names_the_node_parameters(capsys) -
     ('twin_sim.rig_file:=fzg_c', "'fzg_c' is a packaged gear pair, not a rig"),
     ('twin_sim.encoder_imperfections:={"jitter": 1}', "unknown encoder imperfection keys"),
     ('twin_sim.speed_profile:=0:10,1e-6:50', 'the mesh could unload'),
+    ('twin_sim.speed_hz:=40.0\ntwin_sim.speed_profile:=0:10,1:50',
+     'are both given: the profile gives the speed'),
 ])
 def test_a_twin_value_it_cannot_start_with_is_refused_before_any_node_starts(
         capsys, setting, reason) -> None:
     # without the check the other nodes start, and a short --duration may stop the graph
     # before the twin has even failed: the graph then reads as a clean run
-    line = _one_line_error(capsys, '--duration', '30', '--set', setting)
+    sets = [arg for one in setting.split('\n') for arg in ('--set', one)]
+    line = _one_line_error(capsys, '--duration', '30', *sets)
     assert 'twin_sim would not start: ' in line and reason in line
 
 

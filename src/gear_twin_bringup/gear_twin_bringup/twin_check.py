@@ -23,6 +23,7 @@ from gear_twin_sim.errors import GearTwinSimError
 from gear_twin_sim.node_parameters import (
     OVERRIDE_DEFAULTS,
     SOLVER_DEFAULTS,
+    check_start_values,
     given_at_start,
     simulation_config,
 )
@@ -78,6 +79,7 @@ def check_twin_start(params_file: Path | None, overrides: Mapping[str, object]) 
     """
     try:
         values = twin_start_values(params_file, overrides)
+        check_start_values(values)
         config = simulation_config(values, given_at_start(values))
         if config.scenario is not None:
             resolve(config.scenario)  # files read, faults applied, the profile's ramps

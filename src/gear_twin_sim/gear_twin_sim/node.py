@@ -34,8 +34,9 @@ Parameters (ranges enforced; a rejected set_parameters leaves the node as it was
     speed_profile (str, default ''): pinion speed against time for a run-up or coast-down,
         ``T:F,T:F,...`` (s:Hz pairs, first at t = 0, times increasing, linear between them,
         held after the last; speeds in the speed_hz range), e.g. ``0:10,6:50``; '' = none
-        (constant speed_hz). Given, it replaces the scenario's speed and speed_hz; while one
-        is set, a set of speed_hz alone is refused (set speed_profile '' with it).
+        (constant speed_hz). Given, it replaces the scenario's speed; a start with a
+        speed_hz other than its default beside it is refused (one would be ignored), and while
+        one is set, a set of speed_hz alone is refused (set speed_profile '' with it).
     pit (str, default 'paper'): 'none', 'paper' or a pit TOML file.
     solver (str, default 'fast'): the time integration, 'fast' (modal coordinates, grouped
         contact cells) or 'reference' (the full-DOF Newmark loop); not part of the scenario,
@@ -82,6 +83,7 @@ from gear_twin_sim.node_parameters import (
     OVERRIDE_DEFAULTS,
     SCENARIO_PARAMETERS,
     SOLVER_DEFAULTS,
+    check_start_values,
     given_at_start,
     new_twin,
 )
@@ -165,6 +167,7 @@ class TwinSimNode(Node):
         self.events = RecentEvents()
         self.next_twin: Simulation | None = None  # built by a set_parameters, run from next tick
         #: override parameters given (start-up: not at their default; then every set one)
+        check_start_values(self._scenario_values())
         self.given = given_at_start(self._scenario_values())
         self.activate(new_twin(self._scenario_values(), self.given))
         self.add_on_set_parameters_callback(self.on_set_parameters)

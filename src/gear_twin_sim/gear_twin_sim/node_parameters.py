@@ -100,6 +100,23 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
     return config_of_scenario(scenario, solver=solver)
 
 
+def check_start_values(values: dict[str, object]) -> None:
+    """Refuse start-up values that contradict each other (as the simulate command does).
+
+    A speed_hz other than its default beside a speed profile: the profile gives the speed, so
+    one of the two would be ignored (at run time a set of both in one call is the way to
+    replace a profile by a constant speed, and a set of speed_hz alone is refused).
+
+    Raises:
+        ScenarioError: naming both values.
+    """
+    profile = str(values.get('speed_profile', '')).strip()
+    speed = values.get('speed_hz', OVERRIDE_DEFAULTS['speed_hz'])
+    if profile and speed != OVERRIDE_DEFAULTS['speed_hz']:
+        raise ScenarioError(f'speed_hz {speed} and speed_profile {profile!r} are both given: '
+                            'the profile gives the speed; give one of them')
+
+
 def given_at_start(values: dict[str, object]) -> set[str]:
     """The override parameters a node starting with these values takes as given.
 

@@ -36,6 +36,7 @@ Parameters:
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 
 from rclpy.node import Node
@@ -107,6 +108,7 @@ class TeNode(Node):
             raw_subscription(self, topics.PINION_EDGES, self._edges_callback('pinion')),
             raw_subscription(self, topics.GEAR_EDGES, self._edges_callback('gear')),
         ]
+        self._summary_at: float | None = None  # monotonic time of the last summary
         self.create_timer(period, self.publish_summary)
         self.create_timer(0.1, self._release_held_te)
         self.create_timer(0.2, self._say_repeats)
@@ -269,8 +271,14 @@ class TeNode(Node):
             self._publish(ERROR, f'rig config contradicts the edges: {self.inconsistent}; '
                                  'TE withheld')
             return
-        silent = [f'{name} {s:.1f} s'
-                  for name, s in sorted(self.core.silent(self.status_period_s + 0.5).items())]
+        # A summary that runs late found the node busy (a long batch, kernels loading): the
+        # edges of that time wait in the queue, so a silence that short is the node's own
+        now = time.monotonic()
+        behind = 0.0 if self._summary_at is None else \
+            max(0.0, now - self._summary_at - self.status_period_s)
+        self._summary_at = now
+        silent = [f'{name} {s:.1f} s' for name, s in
+                  sorted(self.core.silent(self.status_period_s + 0.5 + behind).items())]
         if silent:
             self._publish(WARN, f'no edges for {", ".join(silent)}: shaft at speed zero or '
                                 'encoder silent')

@@ -252,3 +252,17 @@ def test_the_lowest_speed_the_node_takes_scales_with_the_load():
     assert simulation_config({**values, 'speed_hz': 1.0, 'load_stage': 4}).scenario
     with pytest.raises(ScenarioError, match=r'at 372\.7 N m'):
         simulation_config({**values, 'speed_hz': 2.0, 'load_stage': 10})
+
+
+def test_simulate_refuses_that_speed_before_it_simulates(tmp_path, capsys):
+    from gear_twin_sim.cli import main
+
+    # the same floor as the node's (1.3 Hz x T / 183.35 N m), not a failure 0.87 s into the run
+    out = tmp_path / 'slow'
+    assert main(['simulate', '--speed-profile', '0:5,1:0.5', '--duration', '1.2',
+                 '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [err[-1]] and 'the lowest pinion speed 0.5 Hz is below' in err[-1]
+    assert not out.exists()
+    assert main(['simulate', '--speed-hz', '1', '--duration', '0.1', '--out', str(out)]) == 2
+    assert '--speed-hz 1 Hz is below' in capsys.readouterr().err

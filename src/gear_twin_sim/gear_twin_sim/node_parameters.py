@@ -21,7 +21,7 @@ from gear_twin_sim.scenario import (
 )
 from gear_twin_sim.simulation import SOLVERS, Simulation, SimulationConfig
 from gear_twin_sim.simulation import simulation_config as config_of_scenario
-from gear_twin_sim.validation import check_lowest_speed
+from gear_twin_sim.validation import check_scenario_speed
 
 #: Parameters that override the scenario (file or default) when given, with their defaults
 #: (which are the default scenario's values).
@@ -93,10 +93,7 @@ def simulation_config(values: dict[str, object], given: set[str] | None = None
     if solver not in SOLVERS:
         raise ModelError(f'solver must be one of {", ".join(SOLVERS)}, got {solver!r}')
     scenario = with_overrides(base, **changes)
-    op = scenario.operating_point
-    lowest = min((f for _, f in op.speed_profile), default=op.pinion_speed_hz)
-    check_lowest_speed(lowest, op.torque_nm(), 'the lowest pinion speed' if op.speed_profile
-                       else 'speed_hz')
+    check_scenario_speed(scenario)
     return config_of_scenario(scenario, solver=solver)
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from gear_twin_sim.errors import ScenarioError
 from gear_twin_sim.gear_spec import MEMBERS, GearConfigError, GearPairSpec
@@ -238,6 +238,18 @@ def check_profile_acceleration(profile: Iterable[tuple[float, float]], inertia_k
 #: stage 7 (183.35 N m) fails at 1.1 Hz and runs at 1.2 Hz, stage 10 (372.7 N m) fails at
 #: 2.0 Hz and runs at 2.5 Hz, i.e. about 1.2 Hz x T / 183.35 N m; 1.3 Hz leaves a margin.
 LOWEST_SPEED_HZ_PER_NM = 1.3 / 183.35
+
+
+def check_scenario_speed(scenario: Any, name: str = 'speed_hz') -> None:
+    """`check_lowest_speed` of a scenario: its constant speed or its profile's lowest point.
+
+    Raises:
+        ValueError (ScenarioError): as check_lowest_speed.
+    """
+    op = scenario.operating_point
+    lowest = min((f for _, f in op.speed_profile), default=op.pinion_speed_hz)
+    check_lowest_speed(lowest, op.torque_nm(),
+                       'the lowest pinion speed' if op.speed_profile else name)
 
 
 def check_lowest_speed(lowest_hz: float, torque_nm: float, name: str = 'pinion speed') -> None:

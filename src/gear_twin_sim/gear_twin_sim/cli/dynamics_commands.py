@@ -10,6 +10,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from gear_msgs_py import json_output
 from gear_twin_sim.cli.scenario_commands import add_file_arguments, add_run_arguments, scenario_of
@@ -32,6 +33,19 @@ def _removed_on_error(path: Path) -> Iterator[None]:
     except Exception:
         shutil.rmtree(path, ignore_errors=True)
         raise
+
+
+@contextlib.contextmanager
+def _closed(bar: Any) -> Iterator[None]:
+    """Close the progress bar (if any) when the block ends, also on an error.
+
+    The error line then starts on a line of its own, and no refresh of the bar follows it.
+    """
+    try:
+        yield
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -242,6 +256,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from gear_msgs_py.bag import BagWriter
     from gear_twin_sim.encoder_imperfections import imperfections_from_json
     from gear_twin_sim.simulation import MAX_DURATION_S, Simulation, simulation_config
+    from gear_twin_sim.validation import check_scenario_speed
 
     if not math.isfinite(args.duration) or not 0.0 < args.duration <= MAX_DURATION_S:
         raise ValueError(f'--duration must be a positive number of seconds up to '
@@ -251,6 +266,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         imperfections = imperfections_from_json(args.encoder_imperfections,
                                                 '--encoder-imperfections')
     scenario = scenario_of(args, imperfections)
+    check_scenario_speed(scenario, '--speed-hz')
     out = Path(args.out)
     if out.exists():
         raise ValueError(f'--out {out} already exists; choose a new bag directory')
@@ -267,7 +283,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     was_lost = False
     opened = time.perf_counter()
     config = sim.rig_config()  # the whole scenario is validated before any output exists
-    with _removed_on_error(out), BagWriter(out) as bag:
+    with _closed(bar), _removed_on_error(out), BagWriter(out) as bag:
         bag.write_config(config, 0)
         # the real-time factor times the running loop (steps, encoders, bag writes), not the
         # one-off bag set-up and close, which `wall_s` includes
@@ -290,8 +306,6 @@ def run_simulate(args: argparse.Namespace) -> int:
                 bar.update(1)
         wall = time.perf_counter() - start
     total = time.perf_counter() - opened
-    if bar is not None:
-        bar.close()
     result = {
         'real_time_factor': sim.time_s / wall if wall > 0 else None,
         'time_step_s': sim.dt_s,

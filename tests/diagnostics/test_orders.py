@@ -141,6 +141,23 @@ def test_a_harmonic_lifted_by_its_neighbours_crossing_is_not_a_mode():
     assert any('not reported' in n and 'lifted' in n for n in result.notes)
 
 
+def test_a_weaker_mode_whose_crossings_fall_among_a_stronger_ones_is_still_a_mode():
+    # Two modes as on the FZG A rig (3.8 and 5.2 kHz): H7..H10 cross the weaker one at speeds
+    # where other harmonics cross the stronger (H9 of 5.2 kHz at 36 Hz, H7 of 3.8 kHz at 34 Hz),
+    # but never the neighbouring harmonic: no mesh mixing puts it there, so it stays a mode.
+    def two_modes(f):
+        return 0.6 * sdof(f, 3800.0, 0.12) + 0.4 * sdof(f, 5200.0, 0.12)
+
+    result = analyse(ramp_run(10.0, 50.0, 5.0, two_modes))
+    found = sorted(r['frequency_hz'] for r in result.resonances)
+    assert len(found) == 2, result.notes
+    # the maxima of |response|: the two modes' sum moves them off 3800 and 5200 Hz
+    f = np.linspace(3000.0, 6000.0, 30001)
+    a = np.abs(two_modes(f))
+    maxima = f[1:-1][(a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])]
+    assert found == pytest.approx(list(maxima), rel=0.015)
+
+
 def test_a_flat_response_in_noise_has_no_resonance():
     result = analyse(ramp_run(10.0, 50.0, 5.0, lambda f: np.ones_like(f), noise_rad=2e-6))
     assert result.resonances == [] and result.peaks == []

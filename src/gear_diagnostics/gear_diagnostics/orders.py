@@ -488,15 +488,17 @@ def _resonances(peaks: Sequence[TrackPeak]) -> list[dict[str, Any]]:
 
 
 def _shadowed_by(resonance: Mapping[str, Any], other: Mapping[str, Any]) -> bool:
-    """True when each peak of ``resonance`` is at the speed of another harmonic's in ``other``.
+    """True when each peak of ``resonance`` is at the speed of a neighbour's peak in ``other``.
 
-    The same speed: within the narrower of the two peaks' half-power half-widths (zeta times
-    the speed: the response of the crossing harmonic and of the one it lifts spread over the
-    same speeds, their maxima a little apart where both add), and at least CLUSTER_TOLERANCE.
+    A neighbour: harmonic k +- 1 (the mesh stiffness varies at the mesh frequency, so it mixes
+    harmonic k into k - 1 and k + 1). The same speed: within the narrower of the two peaks'
+    half-power half-widths (zeta times the speed: the response of the crossing harmonic and of
+    the one it lifts spread over the same speeds, their maxima a little apart where both add),
+    and at least CLUSTER_TOLERANCE.
     """
     def near(p: Mapping[str, Any], q: Mapping[str, Any]) -> bool:
         width = max(CLUSTER_TOLERANCE, min(p['damping_ratio'], q['damping_ratio']))
-        return p['harmonic'] != q['harmonic'] and \
+        return abs(p['harmonic'] - q['harmonic']) == 1 and \
             abs(p['speed_hz'] - q['speed_hz']) <= width * q['speed_hz']
 
     return all(any(near(p, q) for q in other['peaks']) for p in resonance['peaks'])
@@ -504,7 +506,7 @@ def _shadowed_by(resonance: Mapping[str, Any], other: Mapping[str, Any]) -> bool
 
 def _without_shadows(resonances: list[dict[str, Any]], notes: list[str]
                      ) -> list[dict[str, Any]]:
-    """Drop a resonance every peak of which is at a speed where a stronger one peaks.
+    """Drop a resonance every peak of which is where a neighbouring harmonic crosses a stronger.
 
     While harmonic k crosses a resonance, the mesh's varying stiffness passes part of that
     response on to harmonic k + 1, whose track then peaks at the same speed, at

@@ -299,3 +299,23 @@ def test_the_default_output_never_overwrites_an_earlier_calibration(tmp_path, mo
     (first.parent / 'rig-2.toml').write_text('# and another\n')
     assert default_out() == str(Path(DEFAULT_OUT).with_name('rig-3.toml'))
     assert first.read_text() == '# an earlier calibration\n'
+
+
+@pytest.mark.slow
+def test_a_fit_the_time_domain_model_finds_worse_than_the_start_is_not_written(tmp_path, capsys):
+    # the reference run-up was simulated with the default rig (modal damping 0.1): started
+    # there, the time-domain model fits it to rounding, and a fit may only be taken if that
+    # model finds it better; otherwise the start rig is written and the fit reported beside it
+    bag = Path(__file__).resolve().parents[2] / 'bags' / 'fzg_c_ls7_runup_10_50hz_healthy'
+    out = tmp_path / 'rig.toml'
+    assert sim_main(['calibrate', str(bag), '--free', 'modal_damping=0.02:0.2', '--out',
+                     str(out), '--json']) == 0
+    report = json.loads(capsys.readouterr().out)
+    rms = report['residual_rms_log']
+    assert rms['tracks']['after'] <= rms['tracks']['before']
+    damping = tomllib.loads(out.read_text())['dynamics']['modal_damping']
+    assert damping == pytest.approx(0.1, rel=0.01)  # the truth, kept or found
+    entry = report['parameters']['modal_damping']
+    assert entry['value'] == pytest.approx(damping, rel=1e-9)
+    if report['kept'] == 'start':
+        assert 'fitted' in entry and any('written unchanged' in n for n in report['notes'])

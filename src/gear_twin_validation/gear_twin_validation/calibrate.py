@@ -609,6 +609,28 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
     if len(history) > 1:  # how far the last correction pass moved each value (convergence)
         converged, note = convergence(params, values, history[-2]['values'])
         notes += [note] if note else []
+    kinds = {'harmonics': ('harmonic',), 'tracks': ('track',),
+             'resonance_frequencies': ('resonance_frequency',),
+             'resonance_damping': ('resonance_damping',)}
+    kept = 'fit'
+    if np.isfinite(full_before).any() and np.isfinite(full_after).any():
+        # the time-domain model is the judge: a fit it finds worse than the start is not taken
+        every = tuple(k for group in kinds.values() for k in group)
+        rms_before, rms_after = (_rms_log(problem, v, every) for v in (full_before, full_after))
+        if rms_before is not None and rms_after is not None and rms_after > rms_before:
+            kept = 'start'
+            fitted = values
+            values = problem.values(x0)
+            full_after = full_before
+            for name, entry in params.items():  # the interval belongs to the fitted value
+                entry['fitted'], entry['value'] = fitted[name], values[name]
+                entry['fitted_ci95'], entry['ci95'] = entry.get('ci95'), None
+            notes.append(
+                f'the time-domain model fits these bags worse at the fit ({_short(fitted)}: '
+                f'RMS log residual {rms_after:.3g}) than at the start rig ({rms_before:.3g}): '
+                'the start rig is written unchanged (each fitted value is under its '
+                "parameter's fitted)")
+            say(notes[-1])
     surrogate_after = problem.predict(values)
     before = full_before if np.isfinite(full_before).any() else surrogate_before
     after = full_after if np.isfinite(full_after).any() else surrogate_after
@@ -624,9 +646,6 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
         raise CalibrationError(f'the calibrated rig {out_path} does not load: {exc}') from None
     pairs = [[a.name, b.name] for i, a in enumerate(free) for j, b in enumerate(free)
              if i < j and corr[i][j] is not None and abs(corr[i][j]) > CORRELATED]
-    kinds = {'harmonics': ('harmonic',), 'tracks': ('track',),
-             'resonance_frequencies': ('resonance_frequency',),
-             'resonance_damping': ('resonance_damping',)}
     return {
         'parameters': params,
         'not_identified': not_identified,
@@ -636,6 +655,7 @@ def calibrate(bags: Sequence[str], free: Sequence[FreeParameter], rig_file: str 
                         'not_separable': pairs, 'threshold': CORRELATED},
         'rig_file': str(out_path),
         'start_rig': rig_name,
+        'kept': kept,
         'bags': [f.summary() for f in features],
         'features': len(problem.items),
         'residual_rms_log': {

@@ -181,3 +181,20 @@ def test_line_errors_learnt_in_a_runup_match_the_disk_errors():
     expected = without_orders(injected - injected.mean(), Z1)
     residual = learnt.errors_rad - expected
     assert np.sqrt(np.mean(residual**2)) <= 0.1 * np.sqrt(np.mean(expected**2))
+
+
+def test_a_dropout_during_the_runup_is_counted_over_the_speed_change(runup):
+    # 2000 pinion lines lost at ~40 Hz while the speed rises by 133 Hz/s: the mean interval of
+    # the last revolution lags the speed, so it would count 1861 lines (139 too few);
+    # the speed of the revolution's two halves, extrapolated over the dropout, counts them all
+    pinion, gear = runup
+    clean = reconstruct(pinion, gear, RUNUP_CONFIG)
+    ticks = np.delete(pinion.edge_ticks, np.arange(15000, 17000))
+    faulty = reconstruct(dataclasses.replace(pinion, edge_ticks=ticks), gear, RUNUP_CONFIG)
+    assert [(e.kind, e.encoder, e.count) for e in faulty.events] == [('gap', 'pinion', 2000)]
+    # the TE after the dropout is the TE without it, sample for sample
+    common, i_clean, i_faulty = np.intersect1d(clean.edge_index, faulty.edge_index,
+                                               return_indices=True)
+    assert common.size >= clean.edge_index.size - 2001
+    np.testing.assert_allclose(faulty.te_rad[i_faulty], clean.te_rad[i_clean], rtol=0,
+                               atol=1e-12)

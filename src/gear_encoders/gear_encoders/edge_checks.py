@@ -7,10 +7,11 @@ reference interval T, the last fault-free interval:
 - interval below 0.5 T: two edges compete for one line; the one closer to where the line was
   expected stays and is marked suspect, the other is dropped (spurious; a duplicated edge is the
   0 T case);
-- interval above 1.5 T: round(d / T_rev) - 1 lines gave no edge (missing; above MAX_MISSING it
-  is a gap of unknown cause), T_rev the mean interval of the last revolution (T before one
-  revolution is known), which averages out the mesh-frequency speed ripple; the line count
-  skips them, so TE after them is unchanged;
+- interval above 1.5 T: the lines of the interval less one gave no edge (missing; above
+  MAX_MISSING it is a gap of unknown cause), counted with the speed of the last revolution's
+  two halves extrapolated over the interval (d / T before one revolution is known), which
+  averages out the mesh-frequency speed ripple and follows a run-up; the line count skips
+  them, so TE after them is unchanged;
 - a jump of the stream index between messages: G edges were lost (gap, a dropped message); the
   line count advances by G + 1.
 The output is the confirmed edges with their line number (the stream index of the first edge
@@ -75,6 +76,32 @@ class EdgeEvent:
     def to_dict(self) -> dict[str, object]:
         """Plain dict for JSON or diagnostics key/values."""
         return asdict(self)
+
+
+@njit(cache=True, inline='always')
+def _lines_in(d, revolution_ticks, ring, line, tick, ring_tick, ring_line):
+    """Lines a long interval of ``d`` ticks after ``line`` (at ``tick``) spans.
+
+    The speed of the last revolution's two halves (each an integer number of mesh periods when
+    Z is even, so free of the mesh-frequency ripple) gives the speed at the last edge and its
+    rate; the lines of the interval are their integral over it: exact at a steady speed, and
+    in a run-up not half a revolution behind the speed (a 2000-line dropout at 37 Hz and
+    8 Hz/s: 1990 lines with the revolution's mean interval). With no confirmed edge half a
+    revolution back, the mean interval of the revolution.
+    """
+    half = ring // 2
+    mid = (line - half) % ring
+    if half < 1 or ring_line[mid] != line - half:
+        return d * ring / revolution_ticks
+    recent = float(tick - ring_tick[mid])  # the last `half` intervals
+    older = float(revolution_ticks) - recent  # the `ring - half` before them
+    if recent <= 0.0 or older <= 0.0:
+        return d * ring / revolution_ticks
+    v_old = (ring - half) / older  # lines per tick, at the middle of each half
+    v_new = half / recent
+    rate = (v_new - v_old) / (0.5 * (older + recent))
+    v_last = v_new + rate * 0.5 * recent
+    return v_last * d + 0.5 * rate * d * d
 
 
 @njit(cache=True)
@@ -168,7 +195,8 @@ def _clean(raw_ticks, first_index, mask, state, ring_tick, ring_line, out_tick, 
             n_ev += 1
         elif ratio > LONG_RATIO:
             if revolution_ago and ring > 1:
-                ratio = (tick - prev_tick) * ring / revolution_ticks
+                ratio = _lines_in(tick - prev_tick, revolution_ticks, ring, prev_line, prev_tick,
+                                  ring_tick, ring_line)
             advance = max(np.int64(2), np.int64(np.rint(ratio)))
             events[n_ev, 0] = KIND_MISSING if advance - 1 <= MAX_MISSING else KIND_GAP
             events[n_ev, 1] = pend_stream

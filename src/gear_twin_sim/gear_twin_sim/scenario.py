@@ -73,10 +73,11 @@ class OperatingPoint:
         profile = _check('operating_point', 'speed_profile',
                          lambda: check_speed_profile(self.speed_profile, 'speed_profile'))
         object.__setattr__(self, 'speed_profile', profile)
-        if profile:
-            object.__setattr__(self, 'pinion_speed_hz', profile[0][1])
+        # the value given is checked even where the profile's first speed replaces it
         _check('operating_point', 'pinion_speed_hz',
                lambda: check_pinion_speed(self.pinion_speed_hz, 'pinion_speed_hz'))
+        if profile:
+            object.__setattr__(self, 'pinion_speed_hz', profile[0][1])
         if self.load_stage is not None and self.pinion_torque_nm is not None:
             raise _error('operating_point', 'pinion_torque_nm',
                          'give load_stage or pinion_torque_nm, not both')

@@ -1,10 +1,12 @@
 """Real-time factor of a run-up against a constant-speed run (default FZG case, stage 7).
 
-Prints one JSON object. The run-up (10 -> 50 Hz in 5 s, gyroscopic operators per speed bin)
-and the constant 30 Hz run (its mean speed: the same number of mesh periods and contact-line
+Prints one JSON object. The run-up (10 -> 50 Hz in 5 s, with the gyroscopic term: the fast
+solver takes it at each step's speed, the reference builds operators per 1 Hz speed bin) and
+the constant 30 Hz run (its mean speed: the same number of mesh periods and contact-line
 events) are advanced in alternating chunks in this one process, so the other jobs on the
-machine load both alike; the CPU-time factor (simulated s per CPU s of this process) is the
-less disturbed figure.
+machine load both alike. The CPU-time factor is simulated s per CPU s of this process, all its
+threads included (BLAS threads that spin after a call count too), so it can read below the
+wall-clock one.
 Reproduce: .venv/bin/python benchmarks/runup_speed.py [--duration 5] [--chunk-s 0.25]
 [--solver fast|reference]
 """

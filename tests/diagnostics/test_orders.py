@@ -251,6 +251,16 @@ def test_cli_refuses_a_too_short_bag_in_one_line(tmp_path, capsys):
     assert err.count('\n') == 1 and err.startswith('gear-diagnostics orders: error:')
 
 
+def test_cli_refuses_a_plot_folder_that_is_a_file_in_one_line(tmp_path, capsys):
+    bag = write_te_bag(tmp_path / 'run', ramp_run(30.0, 30.0, 0.5, lambda f: np.ones_like(f)),
+                       CONFIG)
+    (tmp_path / 'figures').write_text('not a folder')
+    status = main(['orders', str(bag), '--force', '--plot', str(tmp_path / 'figures')])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count('\n') == 1
+    assert 'exists and is not a directory' in err and 'Errno' not in err
+
+
 def test_cli_refuses_bad_window_arguments(tmp_path, capsys):
     bag = write_te_bag(tmp_path / 'run', ramp_run(30.0, 30.0, 0.5, lambda f: np.ones_like(f)),
                        CONFIG)

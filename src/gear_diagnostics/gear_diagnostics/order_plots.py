@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gear_diagnostics.orders import MIN_SPEED_SPAN, MODE_MIN_SHARE, mesh_coupled_modes
-from gear_diagnostics.plots import pyplot
+from gear_diagnostics.plots import plot_directory, pyplot
 
 if TYPE_CHECKING:
     from gear_diagnostics.orders import OrderAnalysis
@@ -151,8 +151,7 @@ def plot_frequency_map(analysis: OrderAnalysis, path: str | Path) -> Path:
 
 def plot_orders(analysis: OrderAnalysis, directory: str | Path) -> list[Path]:
     """Write campbell.png, order_tracks.png, order_map.png and frequency_map.png."""
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    out = plot_directory(directory)
     return [
         plot_campbell(analysis, out / 'campbell.png'),
         plot_order_tracks(analysis, out / 'order_tracks.png'),

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gear_diagnostics.errors import DiagnosticsError
+
 if TYPE_CHECKING:
     from gear_diagnostics.analysis import Analysis
 
@@ -142,11 +144,24 @@ def plot_overlay(
     return out
 
 
+def plot_directory(directory: str | Path) -> Path:
+    """The folder the figures go to, made if needed.
+
+    Raises:
+        DiagnosticsError: the path exists and is not a folder (instead of errno 17).
+    """
+    out = Path(directory)
+    if out.exists() and not out.is_dir():
+        raise DiagnosticsError(f'--plot {out}: exists and is not a directory; give a folder '
+                               'for the figures')
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 def plot_analysis(analysis: Analysis, directory: str | Path, baseline: Analysis | None = None
                   ) -> list[Path]:
     """Write spectrum.png, spectrum_4_6.png, esd.png and tsa.png into ``directory``."""
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    out = plot_directory(directory)
     named = {'record': analysis} if baseline is None else {'baseline': baseline, 'record': analysis}
     return [
         plot_spectrum(analysis, out / 'spectrum.png'),

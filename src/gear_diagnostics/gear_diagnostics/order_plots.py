@@ -76,7 +76,7 @@ def plot_campbell(analysis: OrderAnalysis, path: str | Path) -> Path:
         ax.annotate(f'{f0:.0f} Hz, zeta {res["damping_ratio"]:.3f}', (0.0, f0), fontsize=8,
                     color='tab:red', xytext=(4, 3), textcoords='offset points')
     ax.set_xlim(0.0, line_speed[-1] * 1.08)
-    ax.set_ylim(0.0, float(freq.max()) * 1.05)
+    ax.set_ylim(0.0, float(freq.max()) * 1.12)  # room for the top harmonic's label
     ax.set_xlabel('pinion speed f1 (Hz)')
     ax.set_ylabel('frequency (Hz)')
     ax.set_title('Campbell diagram of the TE: mesh harmonics f = k Z1 f1')
@@ -88,7 +88,7 @@ def plot_campbell(analysis: OrderAnalysis, path: str | Path) -> Path:
 def plot_order_tracks(analysis: OrderAnalysis, path: str | Path) -> Path:
     """Amplitude of each mesh harmonic against pinion speed, resonance crossings marked."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 5))
+    fig, ax = plt.subplots(figsize=(11, 5))
     speed, label = _run_axis(analysis)
     order = np.argsort(speed, kind='stable')
     colours = plt.get_cmap('tab10')
@@ -101,9 +101,11 @@ def plot_order_tracks(analysis: OrderAnalysis, path: str | Path) -> Path:
             ax.axvline(res['frequency_hz'] / (k * z1), color=colours(k - 1), ls=':', lw=0.8)
     ax.set_xlabel(label)
     ax.set_ylabel('mesh harmonic amplitude (um, base circle)')
+    crossings = '; dotted: resonance crossings' if analysis.resonances else ''
     ax.set_title(f'Order tracks ({analysis.window_revs} pinion rev. Blackman windows, '
-                 f'{analysis.overlap:.0%} overlap); dotted: resonance crossings')
-    ax.legend(fontsize=7, ncol=2)
+                 f'{analysis.overlap:.0%} overlap){crossings}')
+    # beside the axes: inside, it covers the strongest tracks
+    ax.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
     return _save(fig, plt, path)
 
 

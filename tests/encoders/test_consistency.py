@@ -228,6 +228,17 @@ def test_live_checks_judge_each_batch_and_catch_a_lying_config():
     assert found == ['pinion_speed', 'edge_rate_ratio']
 
 
+def test_a_batch_with_no_span_shared_with_the_other_stream_is_not_judged():
+    # the first batch of a stream, or one after the other stream fell silent, has no edges of
+    # the other shaft over its counts: no edge-rate ratio, so no verdict on the config either
+    pinion, gear = streams()
+    live = LiveChecks(with_lines(CONFIG, 'pinion', 2000))
+    first = live.push(EdgeBatch('pinion', 0, pinion[:750]))
+    assert not first.ratio_judged and 'edge_rate_ratio' not in checks(first)
+    later = live.push(EdgeBatch('gear', 0, gear[:500]))  # over the pinion's counts: judged
+    assert later.ratio_judged and 'edge_rate_ratio' in checks(later)
+
+
 @pytest.mark.parametrize('pinion_batch', [750, 30])
 def test_live_checks_do_not_judge_the_ratio_of_a_stopping_shaft(pinion_batch):
     # uniform deceleration from 30 Hz to rest in 0.2 s: line k at t_k = T (1 - sqrt(1 - k / K)),

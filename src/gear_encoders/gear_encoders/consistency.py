@@ -107,10 +107,14 @@ class Consistency:
         mismatches: every disagreement beyond its tolerance (empty: consistent).
         measured: measured quantities by name (pinion_speed_hz, gear_speed_hz,
             edge_rate_ratio, te_peak_to_peak_m, ...), for the JSON of the tools.
+        ratio_judged: the edge-rate ratio, the check that can tell a config from another
+            (LiveChecks), was measured and judged: not when the streams share no span of
+            counts or a shaft accelerates.
     """
 
     mismatches: tuple[Mismatch, ...] = ()
     measured: Mapping[str, float] = field(default_factory=dict)
+    ratio_judged: bool = True
 
     @property
     def ok(self) -> bool:
@@ -120,7 +124,8 @@ class Consistency:
     def __add__(self, other: Consistency) -> Consistency:
         """Both reports' mismatches and measurements."""
         return Consistency(self.mismatches + other.mismatches,
-                           {**self.measured, **other.measured})
+                           {**self.measured, **other.measured},
+                           self.ratio_judged and other.ratio_judged)
 
     def line(self) -> str:
         """One line for an error or a status: the first mismatch, and how many more."""
@@ -559,9 +564,11 @@ class LiveChecks:
         mismatches = _counter_checks(self.config, batch.encoder, {int(batch.counter_bits)},
                                      None, 0.0)
         mismatches += report.mismatches
+        judged = 'edge_rate_ratio' in report.measured
         if any(_accelerating(intervals, timer_hz) for intervals in found.values()):
             mismatches = [m for m in mismatches if m.check != 'edge_rate_ratio']
-        return Consistency(tuple(mismatches), report.measured)
+            judged = False
+        return Consistency(tuple(mismatches), report.measured, ratio_judged=judged)
 
 
 #: Relative rate difference between the halves of a window above which the shaft accelerates:

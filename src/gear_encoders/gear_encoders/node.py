@@ -220,7 +220,8 @@ class TeNode(Node):
         """
         if check is None:
             return
-        self.inconsistent = check.contradiction
+        if check.contradiction or check.judged:  # an unjudged batch leaves the verdict as it is
+            self.inconsistent = check.contradiction
         if check.contradiction:
             self.counts['inconsistent_batches'] += 1
             self.report(ERROR, f'rig config contradicts the edges: {check.contradiction}; TE '

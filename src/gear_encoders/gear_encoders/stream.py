@@ -62,11 +62,15 @@ class ConfigCheck:
         speed_off: how far the shaft runs from the configured speed ('' when it does not): a
             stop or a reversal looks like that, so it is a warning, not a contradiction.
         speed_off_started: the speed became off with this batch (say it once).
+        judged: the batch's edges could be judged against the other stream's (a shared span
+            of counts, no acceleration): a batch without a contradiction that was not judged
+            says nothing about whether the config describes the edges.
     """
 
     contradiction: str = ''
     speed_off: str = ''
     speed_off_started: bool = False
+    judged: bool = True
 
 
 def encoder_on(config: RigConfig, shaft: str) -> Encoder:

@@ -277,10 +277,12 @@ class StreamGuard:
         hard = [m for m in report.mismatches if m.check not in SPEED_CHECKS]
         if hard:
             return ConfigCheck(contradiction=hard[0].message)
+        judged = report.ratio_judged
         slow = [m for m in report.mismatches if m.check in SPEED_CHECKS]
         started = bool(slow) and not self._speed_off
         self._speed_off = bool(slow)
-        return ConfigCheck(speed_off=slow[0].message if slow else '', speed_off_started=started)
+        return ConfigCheck(speed_off=slow[0].message if slow else '', speed_off_started=started,
+                           judged=judged)
 
     def _route(self, batch: EdgeBatch) -> StreamUpdate:
         """Validate the batch and hand it to the followed stream or a candidate."""

@@ -11,17 +11,17 @@ record is too short to leave such bins (fewer than 6 hunting periods), the bins 
 native bins away from every pinion-order and gear-order line are taken instead (given the tooth
 counts): in a window of 3 hunting periods of 16/24 the gear-order lines are 6 bins apart and
 their skirts cover 5 of every 6 bins, so the median of all band bins rose to the level of a gear
-pit's sidebands and hid them (a gear pit read healthy in 9-revolution windows, fault in 12), while
-the hunting-only orders between them hold no shaft-synchronous line. Without tooth counts, or
-when no bin is that far from them, the median of all band bins is used. The floor never drops
-below ``DYNAMIC_RANGE`` (2.5e-4, -72 dB) x the record's
-spectrum maximum, so the threshold is at least 1e-3 of it (-60 dB): deterministic lines that
-weak are measurement artefacts, not tooth faults, and sit above any floor estimated off the
-grid. Measured: at a constant speed the 80 MHz timer quantisation of Eq. 6 puts lines on the
-hunting grid at ~5e-5 of a 3e-4 rad H1; a healthy simulated run leaves 1e-4 .. 7e-4 lines of
-changing amplitude between a run and its baseline; the simulated paper pit's sidebands are at
-5e-3 .. 8e-3. The reference stays the record's maximum when the searched array is the
-record's excess over a baseline (whose own maximum is much smaller).
+pit's sidebands and hid them (a gear pit read healthy in 9-revolution windows, fault in 12),
+while the hunting-only orders between them hold no shaft-synchronous line. Without tooth counts,
+or when no bin is that far from them, the median of all band bins is used. The floor never drops
+below ``DYNAMIC_RANGE`` (2.5e-4, -72 dB) x the record's spectrum maximum, so the threshold is at
+least 1e-3 of it (-60 dB): deterministic lines that weak are measurement artefacts, not tooth
+faults, and sit above any floor estimated off the grid. Measured: at a constant speed the 80 MHz
+timer quantisation of Eq. 6 puts lines on the hunting grid at ~5e-5 of a 3e-4 rad H1; a healthy
+simulated run leaves 1e-4 .. 7e-4 lines of changing amplitude between a run and its baseline;
+the simulated paper pit's sidebands are at 5e-3 .. 8e-3. The reference stays the record's
+maximum when the searched array is the record's excess over a baseline (whose own maximum is
+much smaller).
 
 The default margin of 4 (12 dB) puts the false-peak rate of Rayleigh-distributed noise bins at
 exp(-(4 x 1.1774)^2 / 2) = 1.5e-5 per bin, i.e. about 0.01 false peaks over [4 Fm, 6 Fm].

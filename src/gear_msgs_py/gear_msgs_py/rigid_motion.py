@@ -42,8 +42,8 @@ class RigidMotion:
             self.omega[:-1] * seg + 0.5 * self.alpha * seg * seg)])
         #: the slope of each segment and 0 after the last point (indexed by segment)
         self._slope = np.append(self.alpha, 0.0)
-        #: the breakpoint times and angles as lists, for the segment of an instant by bisection
-        self._points = {'t': self.t.tolist(), 'theta': self.theta.tolist()}
+        #: the breakpoint times and angles, as arrays and as lists (bisection of one instant)
+        self._breaks = {'t': (self.t, self.t.tolist()), 'theta': (self.theta, self.theta.tolist())}
         self.initial_speed = float(self.omega[0])
         self.initial_accel = float(self.alpha[0])
 
@@ -55,7 +55,7 @@ class RigidMotion:
         instead of gathering per-step copies of them. ``increasing``: x is sorted, so its
         first and last entries bound it.
         """
-        points = self._points[name]
+        breaks, points = self._breaks[name]
         last = len(points) - 1
         if x.size and x.ndim <= 1:
             low, high = (x[0], x[-1]) if increasing and x.ndim == 1 else (x.min(), x.max())
@@ -63,7 +63,6 @@ class RigidMotion:
             hi = min(max(bisect_right(points, float(high)) - 1, 0), last)
             if lo == hi:
                 return lo
-        breaks = self.t if name == 't' else self.theta
         return np.clip(np.searchsorted(breaks, x, side='right') - 1, 0, last)
 
     def _segment(self, t: np.ndarray, increasing: bool = False,
@@ -72,17 +71,21 @@ class RigidMotion:
         k = self._index('t', t, increasing)
         return k, t - self.t[k], self._slope[k]
 
+    def _angle_in(self, k: np.ndarray | int, tau: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """The angle ``tau`` into segment ``k`` of slope ``alpha`` (`_segment`'s output)."""
+        return self.theta[k] + self.omega[k] * tau + 0.5 * alpha * tau * tau
+
+    def _speed_in(self, k: np.ndarray | int, tau: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """The speed ``tau`` into segment ``k`` of slope ``alpha``."""
+        return self.omega[k] + alpha * tau
+
     def angle(self, t_s: np.ndarray | float) -> np.ndarray:
         """theta_r(t) (rad), exact for the piecewise linear speed."""
-        t = np.asarray(t_s, dtype=float)
-        k, tau, alpha = self._segment(t)
-        return self.theta[k] + self.omega[k] * tau + 0.5 * alpha * tau * tau
+        return self._angle_in(*self._segment(np.asarray(t_s, dtype=float)))
 
     def speed(self, t_s: np.ndarray | float) -> np.ndarray:
         """omega(t) (rad/s); the first segment extended before t = 0."""
-        t = np.asarray(t_s, dtype=float)
-        k, tau, alpha = self._segment(t)
-        return self.omega[k] + alpha * tau
+        return self._speed_in(*self._segment(np.asarray(t_s, dtype=float)))
 
     def accel(self, t_s: np.ndarray | float) -> np.ndarray:
         """omega'(t) (rad/s^2): the slope of the segment holding t (0 after the last point)."""
@@ -101,12 +104,11 @@ class RigidMotion:
         twin's per-chunk cost at a varying speed). t must increase.
         """
         t = np.asarray(t_s, dtype=float)
-        k, tau, alpha = self._segment(t, increasing=True)
-        angle = self.theta[k] + self.omega[k] * tau + 0.5 * alpha * tau * tau
-        speed = self.omega[k] + alpha * tau
+        at_end = self._segment(t, increasing=True)
+        speed = self._speed_in(*at_end)
         t0 = t - dt_s
-        k0, tau0, alpha0 = self._segment(t0, increasing=True)
-        return angle, speed, (speed - (self.omega[k0] + alpha0 * tau0)) / (t - t0)
+        before = self._speed_in(*self._segment(t0, increasing=True))
+        return self._angle_in(*at_end), speed, (speed - before) / (t - t0)
 
     def time_of_angle(self, angle_rad: np.ndarray | float) -> np.ndarray:
         """t(theta_r), the inverse of `angle` (the speed stays > 0, so it is monotonic)."""

@@ -167,9 +167,10 @@ class TwinSimNode(Node):
         self.events = RecentEvents()
         self.next_twin: Simulation | None = None  # built by a set_parameters, run from next tick
         #: override parameters given (start-up: not at their default; then every set one)
-        check_start_values(self._scenario_values())
-        self.given = given_at_start(self._scenario_values())
-        self.activate(new_twin(self._scenario_values(), self.given))
+        start = self._scenario_values()
+        check_start_values(start)
+        self.given = given_at_start(start)
+        self.activate(new_twin(start, self.given))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.timer = self.create_timer(self.batch_s, self.step)
         self.create_timer(STATUS_PERIOD_S, self.publish_status)

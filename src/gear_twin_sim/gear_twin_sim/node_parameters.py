@@ -122,5 +122,3 @@ def given_at_start(values: dict[str, object]) -> set[str]:
     """
     return {n for n in OVERRIDE_PARAMETERS if values.get(n, OVERRIDE_DEFAULTS[n]) !=
             OVERRIDE_DEFAULTS[n]}
-
-

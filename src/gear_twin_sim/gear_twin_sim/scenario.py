@@ -14,6 +14,7 @@ that parses but is wrong the line is found in the text by the section and the ke
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -503,16 +504,17 @@ def packaged_names(section: str | None = None) -> tuple[str, ...]:
         section: 'gear_pair' (the files with a [gear_pair] table), 'rig' (the others), or
             None for both.
     """
+    return tuple(name for name, gear_pair in _packaged_files().items()
+                 if section is None or gear_pair == (section == 'gear_pair'))
+
+
+@functools.cache
+def _packaged_files() -> dict[str, bool]:
+    """Each packaged gear or rig file's name and whether it is a gear pair (read once)."""
     data = resources.files('gear_twin_sim').joinpath('data')
-    names = []
-    for p in data.iterdir():
-        if not p.name.endswith('.toml') or p.name.startswith('pit_'):
-            continue
-        if section is not None and \
-                ('gear_pair' in tomllib.loads(p.read_text())) != (section == 'gear_pair'):
-            continue
-        names.append(p.name[:-5])
-    return tuple(sorted(names))
+    return {p.name[:-5]: 'gear_pair' in tomllib.loads(p.read_text())
+            for p in sorted(data.iterdir(), key=lambda p: p.name)
+            if p.name.endswith('.toml') and not p.name.startswith('pit_')}
 
 
 def is_packaged(name: str) -> bool:

@@ -383,7 +383,7 @@ class RigConfig:
         data['scenario']['pits'] = [dict(p) for p in self.scenario.pits]
         data['scenario']['encoder_imperfections'] = dict(self.scenario.encoder_imperfections)
         if self.scenario.resolved:
-            data['scenario']['resolved'] = _plain_json(self.scenario.resolved)
+            data['scenario']['resolved'] = plain_json(self.scenario.resolved)
         else:  # a config without it keeps the wire form of before
             del data['scenario']['resolved']
         data['model'] = dict(self.model)
@@ -489,12 +489,15 @@ def _lines_of_field(text: str | bytes, message: str) -> str | None:
     return f'line {lines[0]}' if len(lines) == 1 else 'lines ' + ', '.join(map(str, lines))
 
 
-def _plain_json(value: Any) -> Any:
-    """``value`` with every mapping a dict and every tuple a list (what JSON gives back)."""
+def plain_json(value: Any) -> Any:
+    """``value`` with every mapping a dict and every tuple a list (what JSON gives back).
+
+    Also what TOML writers take (tomli_w writes no tuples or mapping proxies).
+    """
     if isinstance(value, Mapping):
-        return {str(k): _plain_json(v) for k, v in value.items()}
+        return {str(k): plain_json(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain_json(v) for v in value]
+        return [plain_json(v) for v in value]
     return value
 
 

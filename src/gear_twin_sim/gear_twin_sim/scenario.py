@@ -33,6 +33,7 @@ from gear_msgs_py.rig_config import (
     check_pinion_speed,
     check_speed_profile,
     load_stage_torque_nm,
+    plain_json,
 )
 from gear_twin_sim.errors import ScenarioError
 
@@ -729,16 +730,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         'encoders': encoders,
         'timer': {'frequency_hz': float(scenario.timer.frequency_hz),
                   'counter_bits': int(scenario.timer.counter_bits)},
-        'faults': _jsonable(faults_to_tables(scenario.faults)),
+        'faults': plain_json(faults_to_tables(scenario.faults)),
     }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 def _toml_value(value: Any) -> str:

@@ -15,6 +15,7 @@ from typing import Any
 
 import tomli_w
 
+from gear_msgs_py.rig_config import plain_json
 from gear_twin_sim.dynamics.errors import ModelError
 
 
@@ -148,16 +149,7 @@ def rig_toml(doc: Mapping[str, Any], header: str = '') -> str:
     """
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     try:
-        body = tomli_w.dumps(_plain(doc))
+        body = tomli_w.dumps(plain_json(doc))
     except TypeError as exc:
         raise ModelError(f'cannot write the rig document as TOML: {exc}') from None
     return '\n'.join([*lines, body]) if lines else body
-
-
-def _plain(value: Any) -> Any:
-    """``value`` with tuples as lists and mappings as dicts (what tomli_w writes)."""
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    return value
